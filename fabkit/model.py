@@ -642,36 +642,31 @@ def _validate_graph(coords: NDArray, edges: NDArray) -> None:
 
 
 def _check_crossings(coords: NDArray, edges: NDArray) -> None:
-    """Raise if two edges meet anywhere but at a shared end vertex."""
+    """Raise if two edges meet anywhere but at a shared end vertex.
+
+    Edges leaving one vertex in the same direction overlap
+    (:func:`_check_overlaps_at_vertices`); other candidate pairs come from
+    bounding boxes (an STRtree) and are cleared by orientation signs
+    (:func:`_segments_apart`), and only the pairs those cannot clear -- the
+    ones that meet, or come within rounding of it -- go to GEOS's exact
+    predicate.
+    """
     if len(edges) < 2:
         return
     import shapely
 
     lines = shapely.linestrings(np.stack([coords[edges[:, 0]], coords[edges[:, 1]]], axis=1))
-    tree = shapely.STRtree(lines)
-    a, b = tree.query(lines, predicate="intersects")
+    a, b = shapely.STRtree(lines).query(lines)
     keep = a < b
     a, b = a[keep], b[keep]
+    _check_overlaps_at_vertices(coords, edges)
     ea, eb = edges[a], edges[b]
-    shared = (ea[:, :1] == eb).any(axis=1) | (ea[:, 1:] == eb).any(axis=1)
-    # pairs sharing a vertex are fine unless collinear and pointing the same way (overlap)
-    if shared.any():
-        sa, sb = a[shared], b[shared]
-        ea, eb = edges[sa], edges[sb]
-        common = np.where((ea[:, 0] == eb[:, 0]) | (ea[:, 0] == eb[:, 1]), ea[:, 0], ea[:, 1])
-        pa = np.where(ea[:, 0] == common, ea[:, 1], ea[:, 0])
-        pb = np.where(eb[:, 0] == common, eb[:, 1], eb[:, 0])
-        da, db = coords[pa] - coords[common], coords[pb] - coords[common]
-        na, nb = np.linalg.norm(da, axis=1), np.linalg.norm(db, axis=1)
-        sin = (da[:, 0] * db[:, 1] - da[:, 1] * db[:, 0]) / (na * nb)
-        cos = np.einsum("ij,ij->i", da, db) / (na * nb)
-        overlap = (np.abs(sin) < 1e-12) & (cos > 0)
-        if overlap.any():
-            i = int(np.flatnonzero(overlap)[0])
-            raise InvalidPattern(
-                f"edges {int(sa[i])} and {int(sb[i])} overlap", edges=(int(sa[i]), int(sb[i]))
-            )
+    shared = (ea[:, 0] == eb[:, 0]) | (ea[:, 0] == eb[:, 1]) | (ea[:, 1] == eb[:, 0]) | (ea[:, 1] == eb[:, 1])
     cross_a, cross_b = a[~shared], b[~shared]
+    doubtful = ~_segments_apart(coords[edges[cross_a]], coords[edges[cross_b]])
+    cross_a, cross_b = cross_a[doubtful], cross_b[doubtful]
+    meets = shapely.intersects(lines[cross_a], lines[cross_b])
+    cross_a, cross_b = cross_a[meets], cross_b[meets]
     if len(cross_a):
         i, j = int(cross_a[0]), int(cross_b[0])
         p = shapely.intersection(lines[i], lines[j])
@@ -681,6 +676,47 @@ def _check_crossings(coords: NDArray, edges: NDArray) -> None:
             f"({len(cross_a)} such pair{'s' if len(cross_a) > 1 else ''})",
             edges=(i, j),
         )
+
+
+def _check_overlaps_at_vertices(coords: NDArray, edges: NDArray) -> None:
+    """Raise if two edges leave a vertex in the same direction (collinear, overlapping)."""
+    start = np.r_[edges[:, 0], edges[:, 1]]
+    end = np.r_[edges[:, 1], edges[:, 0]]
+    d = coords[end] - coords[start]
+    angle = np.arctan2(d[:, 1], d[:, 0])
+    order = np.lexsort((angle, start))
+    s, ang = start[order], angle[order]
+    same = (s[1:] == s[:-1]) & (np.diff(ang) < 1e-12)
+    # the sort is circular at each vertex: first and last directions may also coincide (near +-pi)
+    last = np.r_[s[1:] != s[:-1], True]
+    first = np.r_[True, s[1:] != s[:-1]]
+    wrap = (ang[first] + 2 * np.pi - ang[last] < 1e-12) & (np.flatnonzero(first) != np.flatnonzero(last))
+    pairs = [(order[:-1][same], order[1:][same]), (order[first][wrap], order[last][wrap])]
+    for i, j in pairs:
+        if len(i):
+            e1, e2 = sorted((int(i[0]) % len(edges), int(j[0]) % len(edges)))
+            raise InvalidPattern(f"edges {e1} and {e2} overlap", edges=(e1, e2))
+
+
+def _segments_apart(s: NDArray, t: NDArray) -> NDArray[np.bool_]:
+    """True where segments ``s[k]`` and ``t[k]`` (K, 2, 2) certainly do not meet.
+
+    One segment lies strictly on one side of the other's line, with every
+    orientation determinant clear of its floating-point error bound; False
+    means "meets, or too close to call".
+    """
+
+    def side(p: NDArray, q: NDArray, r: NDArray) -> NDArray[np.int8]:
+        ux, uy = q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]
+        vx, vy = r[:, 0] - p[:, 0], r[:, 1] - p[:, 1]
+        det = ux * vy - uy * vx
+        bound = 1e-12 * (np.abs(ux * vy) + np.abs(uy * vx)) + 1e-300
+        return np.where(det > bound, 1, np.where(det < -bound, -1, 0)).astype(np.int8)
+
+    s0, s1, t0, t1 = s[:, 0], s[:, 1], t[:, 0], t[:, 1]
+    a0, a1 = side(s0, s1, t0), side(s0, s1, t1)
+    b0, b1 = side(t0, t1, s0), side(t0, t1, s1)
+    return ((a0 * a1) == 1) | ((b0 * b1) == 1)
 
 
 def _validate_faces(coords: NDArray, edges: NDArray, faces: NDArray) -> None:

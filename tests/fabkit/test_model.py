@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -98,6 +100,46 @@ def test_duplicate_vertices_and_overlaps_rejected():
         CreasePattern([(0, 0), (1, 0), (2, 0)], [(0, 1), (0, 2)], ["B", "B"])
     with pytest.raises(InvalidPattern, match="cross"):  # T-junction: vertex 2 on edge 0-1
         CreasePattern([(0, 0), (2, 0), (1, 0), (1, 1)], [(0, 1), (2, 3)], ["B", "M"])
+
+
+def _meets_badly(coords, edges):
+    """Brute force with GEOS: two edges meet other than at one shared end, or overlap."""
+    import shapely
+
+    lines = [shapely.LineString(coords[list(e)]) for e in edges]
+    for i in range(len(edges)):
+        for j in range(i + 1, len(edges)):
+            common = set(edges[i]) & set(edges[j])
+            if common:  # one shared end: overlap when they leave it in the same direction (to rounding)
+                (c,) = common
+                (p,), (q,) = set(edges[i]) - common, set(edges[j]) - common
+                u, v = coords[p] - coords[c], coords[q] - coords[c]
+                turn = math.atan2(u[0] * v[1] - u[1] * v[0], u @ v)
+                if abs(turn) < 1e-9:
+                    return True
+            elif lines[i].intersects(lines[j]):
+                return True
+    return False
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.tuples(st.integers(0, 4), st.integers(0, 4)), min_size=3, max_size=9, unique=True),
+    st.data(),
+)
+def test_crossing_check_agrees_with_geos_on_grid_points(points, data):
+    """On integer points (collinear, touching and T-junction cases abound) validation matches brute force."""
+    n = len(points)
+    all_pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    edges = data.draw(st.lists(st.sampled_from(all_pairs), min_size=1, max_size=8, unique=True))
+    coords = np.array(points, dtype=float) * 0.1 + np.array([3.7, -1.3])  # inexact binary values
+    try:
+        CreasePattern(coords, edges, ["F"] * len(edges))
+        rejected = False
+    except InvalidPattern as err:
+        assert "cross" in str(err) or "overlap" in str(err), str(err)
+        rejected = True
+    assert rejected == _meets_badly(coords, edges)
 
 
 def test_faces_must_be_ccw_and_made_of_edges():
