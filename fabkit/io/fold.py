@@ -26,7 +26,15 @@ import numpy as np
 from fabkit.errors import FileFormatError, InvalidPattern
 from fabkit.io.atomic import atomic_open
 from fabkit.io.jsonfile import read_json
-from fabkit.model import CreasePattern, FoldedState, Motion, default_fold_angles, fold_percent
+from fabkit.model import (
+    CreasePattern,
+    FoldedState,
+    Motion,
+    default_fold_angles,
+    face_corners,
+    fold_percent,
+    polygon_signed_areas,
+)
 
 PathLike = Union[str, os.PathLike]
 
@@ -104,28 +112,42 @@ def _array(frame: Mapping[str, Any], key: str, dtype, where: str, width: int | N
     return arr
 
 
-def _faces(frame: Mapping[str, Any], where: str) -> list[list[int]] | None:
+def _faces(frame: Mapping[str, Any], where: str) -> np.ndarray | None:
+    """faces_vertices as a padded (F, K) int array (-1 fill), or None if absent."""
     faces = frame.get("faces_vertices")
     if faces is None:
         return None
     if not isinstance(faces, list) or not all(isinstance(f, list) for f in faces):
         raise FileFormatError("faces_vertices must be a list of vertex lists", where=where)
+    if not faces:
+        return np.zeros((0, 3), dtype=np.int64)
+    sizes = np.array([len(f) for f in faces])
     try:
-        return [[int(v) for v in f] for f in faces]
+        flat = np.array(faces) if (sizes == sizes[0]).all() else np.concatenate(faces)
+        if flat.dtype.kind not in "iuf":
+            raise TypeError
+        if flat.ndim == 2:
+            values = flat.astype(np.float64)
+        else:
+            values = np.full((len(faces), int(sizes.max())), np.nan)
+            values[np.arange(values.shape[1])[None, :] < sizes[:, None]] = flat
     except (TypeError, ValueError):
         raise FileFormatError("faces_vertices must hold integer vertex indices", where=where) from None
+    present = ~np.isnan(values)
+    if (present & (values != np.round(values))).any():
+        raise FileFormatError("faces_vertices must hold integer vertex indices", where=where)
+    negative = (present & (values < 0)).any(axis=1)
+    if negative.any():
+        bad = int(np.flatnonzero(negative)[0])
+        raise InvalidPattern(f"face {bad} refers to a negative vertex index", faces=(bad,), where=where)
+    return np.where(present, values, -1).astype(np.int64)
 
 
-def _edges_from_faces(faces: Sequence[Sequence[int]]) -> tuple[np.ndarray, np.ndarray]:
-    """Edges and B/U assignments of a face list that comes without edges."""
-    count: dict[tuple[int, int], int] = {}
-    for f in faces:
-        for a, b in zip(f, list(f[1:]) + [f[0]]):
-            key = (min(a, b), max(a, b))
-            count[key] = count.get(key, 0) + 1
-    edges = np.array(sorted(count), dtype=np.int64).reshape(-1, 2)
-    assign = np.array(["B" if count[tuple(e)] == 1 else "U" for e in edges.tolist()], dtype="<U1")
-    return edges, assign
+def _edges_from_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edges and B/U assignments of padded faces (F, K) that come without edges."""
+    _, a, b = face_corners(faces)
+    keys, counts = np.unique(np.column_stack([np.minimum(a, b), np.maximum(a, b)]), axis=0, return_counts=True)
+    return keys.astype(np.int64).reshape(-1, 2), np.where(counts == 1, "B", "U").astype("<U1")
 
 
 def _fold_angles_degrees(frame: Mapping[str, Any], assignment: np.ndarray, where: str) -> np.ndarray:
@@ -147,14 +169,13 @@ def _fold_angles_degrees(frame: Mapping[str, Any], assignment: np.ndarray, where
     return np.where(np.isnan(out), default, out)
 
 
-def _orient_ccw(coords: np.ndarray, faces: list[list[int]]) -> list[list[int]]:
-    """Reverse clockwise faces (files drawn y-down list them clockwise)."""
-    out = []
-    for f in faces:
-        p = coords[f, :2]
-        area = 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
-        out.append(f[::-1] if area < 0 else f)
-    return out
+def _orient_ccw(coords: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Padded faces (F, K) with clockwise ones reversed (files drawn y-down list them clockwise)."""
+    sizes = (faces >= 0).sum(axis=1)
+    flip = polygon_signed_areas(coords[:, :2], faces) < 0
+    cols = np.arange(faces.shape[1])[None, :]
+    source = np.where(flip[:, None] & (cols < sizes[:, None]), sizes[:, None] - 1 - cols, cols)
+    return np.take_along_axis(faces, source, axis=1)
 
 
 def crease_pattern_from_frame(frame: Mapping[str, Any], *, where: str = "FOLD") -> CreasePattern:
@@ -181,8 +202,9 @@ def crease_pattern_from_frame(frame: Mapping[str, Any], *, where: str = "FOLD") 
     angles = _fold_angles_degrees(frame, np.char.upper(assignment), where)
     if faces is not None:
         n = len(coords)
-        if any(v < 0 or v >= n for f in faces for v in f):
-            bad = next(i for i, f in enumerate(faces) if any(v < 0 or v >= n for v in f))
+        wrong = (faces >= n).any(axis=1)
+        if wrong.any():
+            bad = int(np.flatnonzero(wrong)[0])
             raise InvalidPattern(
                 f"face {bad} refers to a vertex beyond the {n} there are", faces=(bad,), where=where
             )
@@ -280,22 +302,26 @@ def read_folded(source: PathLike | Mapping[str, Any]) -> tuple[CreasePattern, li
 
 # ------------------------------------------------------------------ writing
 def _clean(value: Any) -> Any:
-    """JSON-ready: numpy to lists, floats rounded of -0.0."""
+    """JSON-ready: numpy to lists (in C, no per-element Python), -0.0 to 0.0."""
     if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
+        if value.dtype.kind == "f":
+            value = value + 0.0  # -0.0 + 0.0 == +0.0
+        return value.tolist()
     if isinstance(value, (list, tuple)):
+        if value and all(type(v) is int for v in value[:64]) and all(type(v) is int for v in value):
+            return list(value)
         return [_clean(v) for v in value]
     if isinstance(value, dict):
         return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, np.generic):
-        return value.item()
+        return _clean(np.asarray(value)) if value.dtype.kind == "f" else value.item()
     if isinstance(value, float) and value == 0.0:
         return 0.0
     return value
 
 
-def _degrees(angles: np.ndarray) -> list[float]:
-    return np.degrees(np.asarray(angles, dtype=float)).tolist()
+def _degrees(angles: np.ndarray) -> np.ndarray:
+    return np.degrees(np.asarray(angles, dtype=float))
 
 
 def crease_pattern_frame(cp: CreasePattern) -> dict[str, Any]:
@@ -304,11 +330,11 @@ def crease_pattern_frame(cp: CreasePattern) -> dict[str, Any]:
     frame.update(
         {
             "frame_unit": cp.frame_unit,
-            "vertices_coords": cp.vertices_coords.tolist(),
-            "edges_vertices": cp.edges_vertices.tolist(),
-            "edges_assignment": cp.edges_assignment.tolist(),
+            "vertices_coords": cp.vertices_coords,
+            "edges_vertices": cp.edges_vertices,
+            "edges_assignment": cp.edges_assignment,
             "edges_foldAngle": _degrees(cp.edges_foldAngle),
-            "faces_vertices": cp.faces_list,
+            "faces_vertices": cp.faces_vertices if (cp.faces_vertices >= 0).all() else cp.faces_list,
         }
     )
     return frame
@@ -347,7 +373,7 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
     data = _file_header(cp, ["singleModel", "animation"] if len(motion) > 1 else ["singleModel"])
     key = {k: v for k, v in crease_pattern_frame(cp).items() if k != "frame_classes"}
     key["frame_classes"] = ["foldedForm"]
-    key["vertices_coords"] = final.vertices_coords.tolist()
+    key["vertices_coords"] = final.vertices_coords
     key["edges_foldAngle"] = _degrees(final.edges_foldAngle)
     if final.percent is not None and math.isfinite(final.percent):
         key["fabkit:percent"] = float(final.percent)
@@ -356,7 +382,7 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
         "frame_classes": ["creasePattern"],
         "frame_inherit": True,
         "frame_parent": 0,
-        "vertices_coords": cp.vertices_coords.tolist(),
+        "vertices_coords": cp.vertices_coords,
         "edges_foldAngle": _degrees(cp.edges_foldAngle),
     }
     flat.pop("fabkit:percent", None)
@@ -367,7 +393,7 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
             "frame_classes": ["foldedForm"],
             "frame_inherit": True,
             "frame_parent": 0,
-            "vertices_coords": s.vertices_coords.tolist(),
+            "vertices_coords": s.vertices_coords,
             "edges_foldAngle": _degrees(s.edges_foldAngle),
         }
         if s.percent is not None and math.isfinite(s.percent):
@@ -378,8 +404,35 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
 
 
 def dumps(data: Mapping[str, Any]) -> str:
-    """FOLD JSON text: one line per array entry is too long for big files; compact rows."""
-    return json.dumps(data, indent=1, allow_nan=False) + "\n"
+    """FOLD JSON text: one key per line, arrays of rows one row per line, numbers compact.
+
+    Every value is encoded by the standard library's C encoder (an indented
+    ``json.dumps`` runs in Python, ~50x slower on a 100,000-vertex mesh).
+    """
+    return _dumps_object(data, "") + "\n"
+
+
+def _dumps_object(data: Mapping[str, Any], pad: str) -> str:
+    inner = pad + " "
+    items = []
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            text = _dumps_object(value, inner)
+        elif isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
+            text = "[\n" + ",\n".join(inner + "  " + _dumps_object(v, inner + "  ").lstrip() for v in value)
+            text += "\n" + inner + "]"
+        elif isinstance(value, list) and value and isinstance(value[0], list) and _numeric_rows(value):
+            rows = json.dumps(value, allow_nan=False)[1:-1].replace("], [", "],\n" + inner + "  [")
+            text = "[\n" + inner + "  " + rows + "\n" + inner + "]"
+        else:
+            text = json.dumps(value, allow_nan=False)
+        items.append(f"{inner}{json.dumps(key)}: {text}")
+    return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+
+
+def _numeric_rows(rows: list) -> bool:
+    """True if ``rows`` is a list of lists of numbers (no strings that could hold ``"], ["``)."""
+    return all(isinstance(r, list) and all(isinstance(x, (int, float)) for x in r) for r in rows)
 
 
 def write_fold(path: PathLike, data: Mapping[str, Any]) -> None:

@@ -133,3 +133,32 @@ def test_bad_files_raise_one_clear_error(tmp_path):
     data["edges_assignment"][2] = "Q"
     with pytest.raises(InvalidPattern, match="unknown assignment 'Q'"):
         fold.read_crease_pattern(data)
+
+
+def test_mixed_face_sizes_clockwise_reoriented_and_edges_derived():
+    """A y-down file with a quad and a triangle, both clockwise, no edges: CCW faces, edges B/U by count."""
+    data = {
+        "vertices_coords": [[0, 0], [2, 0], [2, 1], [0, 1], [1, 2]],
+        "faces_vertices": [[0, 3, 2, 1], [3, 4, 2]],
+    }
+    cp = fold.read_crease_pattern(data)
+    assert cp.faces_list == [[1, 2, 3, 0], [2, 4, 3]]
+    np.testing.assert_allclose(cp.faces_area, [2.0, 1.0])
+    assert cp.num_edges == 6
+    shared = [i for i, e in enumerate(cp.edges_vertices.tolist()) if sorted(e) == [2, 3]]
+    assert cp.edges_assignment[shared].tolist() == ["U"] and (cp.edges_assignment == "B").sum() == 5
+
+
+@pytest.mark.parametrize(
+    "faces, message",
+    [
+        ([[0, 1, 2], [0, 2, 7]], "face 1 refers to a vertex beyond the 4"),
+        ([[0, 1, 2], [0, -2, 3]], "face 1 refers to a negative vertex index"),
+        ([[0, 1, 2], [0, 2.5, 3]], "integer vertex indices"),
+        ([[0, 1, 2], [0, "2", 3]], "integer vertex indices"),
+    ],
+)
+def test_bad_face_lists_are_named(faces, message):
+    data = {"vertices_coords": [[0, 0], [1, 0], [1, 1], [0, 1]], "faces_vertices": faces}
+    with pytest.raises((InvalidPattern, FileFormatError), match=message):
+        fold.read_crease_pattern(data)
