@@ -252,9 +252,25 @@ def _xyseb(path: Path) -> np.ndarray:
 def write_dxf(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None = None) -> FilePath:
     """One sheet as DXF, written atomically."""
     doc = dxf_document(sheet, colors)
+    _register_classes_in_order(doc)
     with _fixed_dxf_metadata(), atomic_path(path) as tmp:
         doc.saveas(tmp)
     return FilePath(path)
+
+
+def _register_classes_in_order(doc) -> None:
+    """Register the CLASSES section's entries in a fixed order before saving.
+
+    ezdxf adds a class for each entity type in use from a ``set`` (order
+    depends on ``PYTHONHASHSEED``); added here sorted first, saving adds none,
+    so the same sheet is the same bytes in every process.
+    """
+    from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
+
+    for name in REQUIRED_CLASSES.get(doc.dxfversion, REQ_R2004):
+        doc.classes.add_class(name)
+    for dxftype in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(dxftype)
 
 
 def svg_text(sheet: Sheet, colors: Mapping[str, int] | None = None, stroke: float = 0.1) -> str:

@@ -164,6 +164,27 @@ def test_outputs_are_reproducible(plywood_job, tmp_path):
             assert a.read_bytes() == b.read_bytes(), a.name
 
 
+def test_dxf_bytes_do_not_depend_on_the_hash_seed(tmp_path):
+    """Two processes with different PYTHONHASHSEED write the same DXF (ezdxf registers classes from a set)."""
+    import os
+    import subprocess
+    import sys
+
+    from fabkit.io import write
+
+    write(tmp_path / "m.fold", miura(rows=2, cols=2, a=40, b=40, angle=60))
+    outputs = []
+    for seed in ("1", "42"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        out = tmp_path / seed / "job.dxf"
+        cmd = [sys.executable, "-m", "fabkit.cli", "cut", str(tmp_path / "m.fold"), "--percent", "60", "-o", str(out)]
+        subprocess.run(cmd, env=env, check=True, capture_output=True)
+        outputs.append({p.name: p.read_bytes() for p in sorted(out.parent.glob("*.dxf"))})
+    assert outputs[0].keys() == outputs[1].keys() and len(outputs[0]) >= 2
+    for name in outputs[0]:
+        assert outputs[0][name] == outputs[1][name], name
+
+
 @pytest.mark.parametrize("fold_deg, hinge", [(90.0, 0.0), (120.0, 0.0), (150.0, 1.0)])
 def test_hinge_setbacks_are_d_cot_half_delta(tmp_path, fold_deg, hinge):
     """w = d cot(delta/2), d = h/2 + t the far face's distance from the hinge plane, delta = 180 - fold."""
