@@ -22,13 +22,13 @@ are summed by fold summation (:func:`fabkit.softfold.operations.fold_sum`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from fabkit.softfold.mesh import SheetMesh
+from fabkit.softfold.mesh import BOX_PAIRS_BRUTE_FORCE, SheetMesh, box_pairs
 
 Weighting = Literal["area", "hat"]
 
@@ -85,14 +85,14 @@ def polyline_directions(polyline: NDArray[np.float64], points: NDArray[np.float6
     best_seg = np.zeros(len(points), dtype=np.int64)
     best_t = np.zeros(len(points))
     step = max(1, _CHUNK // max(n_seg, 1))
+    ax, ay, dx, dy, squared = a[:, 0], a[:, 1], d[:, 0], d[:, 1], lengths**2
     for lo in range(0, len(points), step):
-        q = points[lo : lo + step]
-        rel = q[:, None, :] - a[None]
-        t = np.clip(np.einsum("msk,sk->ms", rel, d) / (lengths**2)[None], 0.0, 1.0)
-        gap = rel - t[..., None] * d[None]
-        dist = np.hypot(gap[..., 0], gap[..., 1])
+        rx = points[lo : lo + step, 0, None] - ax  # (m, S), by component: no (m, S, 2) temporaries
+        ry = points[lo : lo + step, 1, None] - ay
+        t = np.clip((rx * dx + ry * dy) / squared, 0.0, 1.0)
+        dist = np.hypot(rx - t * dx, ry - t * dy)
         k = np.argmin(dist, axis=1)
-        rows = np.arange(len(q))
+        rows = np.arange(len(k))
         best_dist[lo : lo + step] = dist[rows, k]
         best_seg[lo : lo + step] = k
         best_t[lo : lo + step] = t[rows, k]
@@ -107,21 +107,63 @@ def polyline_directions(polyline: NDArray[np.float64], points: NDArray[np.float6
 
 @dataclass(frozen=True, eq=False)
 class MeshGeometry:
-    """Per-mesh data that the box filter reuses: triangle polygons, their index, vertex areas."""
+    """Per-mesh data that the box filter and the calibration reuse: triangle boxes, neighbours, vertex areas."""
 
     mesh: SheetMesh
 
     @cached_property
-    def polygons(self):
-        import shapely
-
-        return shapely.polygons(self.mesh.points[self.mesh.triangles])
+    def triangle_corners(self) -> NDArray[np.float64]:
+        """(T, 3, 2) corner coordinates, counter-clockwise."""
+        return self.mesh.points[self.mesh.triangles]
 
     @cached_property
-    def tree(self):
+    def triangle_boxes(self) -> NDArray[np.float64]:
+        """(T, 4) bounding boxes ``(xmin, ymin, xmax, ymax)``."""
+        p = self.triangle_corners
+        return np.column_stack([p.min(axis=1), p.max(axis=1)])
+
+    @cached_property
+    def triangle_diameters(self) -> NDArray[np.float64]:
+        """(T,) longest side lengths."""
+        p = self.triangle_corners
+        return np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2).max(axis=1)
+
+    @cached_property
+    def triangle_centroids(self) -> NDArray[np.float64]:
+        """(T, 2)."""
+        return self.triangle_corners.mean(axis=1)
+
+    @cached_property
+    def _box_tree(self):
         import shapely
 
-        return shapely.STRtree(self.polygons)
+        b = self.triangle_boxes
+        return shapely.STRtree(shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3]))
+
+    def triangles_meeting(self, boxes: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Pairs ``(box, triangle)``, sorted, of boxes (B, 4) and triangles whose bounding boxes meet (closed).
+
+        All pairs are tested at once when there are few (:func:`box_pairs`);
+        beyond, an STR tree of the triangle boxes (built once) answers.
+        """
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        if len(boxes) * self.mesh.num_triangles <= BOX_PAIRS_BRUTE_FORCE:
+            which, tri = box_pairs(boxes, self.triangle_boxes)
+        else:
+            import shapely
+
+            which, tri = self._box_tree.query(shapely.box(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3]))
+            order = np.lexsort((tri, which))
+            which, tri = which[order], tri[order]
+        return which.astype(np.int64), tri.astype(np.int64)
+
+    @cached_property
+    def is_convex(self) -> bool:
+        """Whether the sheet is convex (no holes, a convex boundary): its area is its convex hull's."""
+        from scipy.spatial import ConvexHull
+
+        area = float(self.mesh.triangles_area.sum())
+        return ConvexHull(self.mesh.points).volume <= area * (1.0 + 1e-9)
 
     @cached_property
     def triangle_neighbors(self) -> NDArray[np.int64]:
@@ -146,21 +188,6 @@ class MeshGeometry:
         )
 
 
-def _connected_to(geometry: MeshGeometry, triangles: NDArray[np.int64], seeds: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """Which of ``triangles`` (C,) are connected (through shared edges, within the set) to a seed (C,)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = len(triangles)
-    local = np.full(geometry.mesh.num_triangles + 1, -1, dtype=np.int64)  # slot -1: no neighbour
-    local[triangles] = np.arange(n)
-    across = local[geometry.triangle_neighbors[triangles]]  # (C, 3)
-    row, side = np.nonzero(across >= 0)
-    graph = coo_matrix((np.ones(len(row)), (row, across[row, side])), shape=(n, n))
-    _, label = connected_components(graph, directed=False)
-    return np.isin(label, np.unique(label[seeds]))
-
-
 def hint_support(
     geometry: MeshGeometry,
     hint: int,
@@ -169,46 +196,8 @@ def hint_support(
     max_width: float,
     weighting: Weighting = "area",
 ) -> HintSupport:
-    """The support of hint ``hint`` (its polyline (P, 2)) at a sharpness.
-
-    ``weighting="area"`` is the paper's filter; ``"hat"`` weights each
-    triangle's overlap by the vertex's piecewise-linear hat function
-    (``w_i = int_R phi_i / int phi_i``), which tends to the sharp hint's
-    support as the region narrows below the mesh size.
-    """
-    import shapely
-
-    mesh = geometry.mesh
-    on_hint = mesh.hint_vertices[hint]
-    count = len(on_hint)
-    radius = (1.0 - sharpness) * max_width
-    if sharpness >= 1.0 or radius <= 1e-9 * mesh.edge_length:
-        alpha, _ = polyline_directions(polyline, mesh.points[on_hint])
-        return HintSupport(on_hint, np.ones(count), alpha, count, True, np.full(count, 0.5))
-    region = shapely.buffer(shapely.LineString(polyline), radius, cap_style="flat", join_style="round")
-    candidates, overlap, centre = _overlaps(geometry, region, polyline, radius, weighting == "hat")
-    keep = overlap > 1e-12 * mesh.triangles_area[candidates]
-    candidates, overlap, centre = candidates[keep], overlap[keep], centre[keep]
-    touching = np.isin(mesh.triangles[candidates], on_hint).any(axis=1)
-    connected = _connected_to(geometry, candidates, touching)
-    candidates, overlap, centre = candidates[connected], overlap[connected], centre[connected]
-    corners = mesh.triangles[candidates]  # (C, 3)
-    if weighting == "hat":
-        p = mesh.points[corners]
-        lam = _barycentric(p, centre)
-        contrib = overlap[:, None] * lam
-        totals = geometry.vertex_area / 3.0
-    elif weighting == "area":
-        contrib = np.repeat(overlap[:, None], 3, axis=1)
-        totals = geometry.vertex_area
-    else:
-        raise ValueError(f"weighting must be 'area' or 'hat', not {weighting!r}")
-    covered = np.bincount(corners.ravel(), contrib.ravel(), minlength=mesh.num_vertices)
-    vertices = np.flatnonzero(covered > 0)
-    weights = np.minimum(covered[vertices] / totals[vertices], 1.0)
-    alpha, _ = polyline_directions(polyline, mesh.points[vertices])
-    unit = weights * (0.5 * count / weights.sum())  # preserves sum(theta) = count * m / 2
-    return HintSupport(vertices, weights, alpha, count, False, unit)
+    """The support of hint ``hint`` (its polyline (P, 2)) at a sharpness; see :func:`hint_supports`."""
+    return hint_supports(geometry, [hint], [polyline], [sharpness], max_width, weighting)[0]
 
 
 def hint_supports(
@@ -219,78 +208,139 @@ def hint_supports(
     max_width: float,
     weighting: Weighting = "area",
 ) -> list[HintSupport]:
-    """:func:`hint_support` of many hints (parallel lists), the straight soft ones batched.
+    """The supports of hints ``hints`` (their polylines (P, 2), parallel lists) at their sharpness.
 
-    The soft two-point hints -- whose regions are rectangles -- share one
-    index query, one analytic clip of all their candidate triangles, one
-    connectivity search (a block-diagonal triangle graph) and one
-    accumulation of the covered areas keyed by ``(hint, vertex)``; the
-    others go through :func:`hint_support` one by one. Same results as
-    :func:`hint_support` up to the order of floating-point sums.
+    A sharp hint acts on its own vertices. A soft hint's region (the hint
+    offset by ``(1 - s) max_width``, flat caps, round joins) is met with the
+    triangles: a straight two-point hint's region is a rectangle, clipped
+    analytically (:func:`clip_to_rectangle`); any other is the polygon that
+    GEOS buffers, clipped exactly (:func:`clip_to_polygons`). The hints of
+    each kind are done together: one candidate search, one clip, one
+    connectivity search (a block-diagonal triangle graph; not needed on a
+    convex sheet) and one accumulation keyed by ``(hint,
+    vertex)``; the results do not depend on which hints are asked together.
+
+    ``weighting="area"`` is the paper's filter; ``"hat"`` weights each
+    triangle's overlap by the vertex's piecewise-linear hat function
+    (``w_i = int_R phi_i / int phi_i``), which tends to the sharp hint's
+    support as the region narrows below the mesh size.
     """
     if weighting not in ("area", "hat"):
         raise ValueError(f"weighting must be 'area' or 'hat', not {weighting!r}")
     mesh = geometry.mesh
     out: list[HintSupport | None] = [None] * len(hints)
-    batch = []
+    straight, curved = [], []
     for k, (hint, line, s) in enumerate(zip(hints, polylines, sharpness)):
         line = np.asarray(line, dtype=float)
         radius = (1.0 - s) * max_width
-        soft = s < 1.0 and radius > 1e-9 * mesh.edge_length
-        if soft and len(line) == 2 and np.linalg.norm(line[1] - line[0]) > 0:
-            batch.append((k, radius))
+        if s >= 1.0 or radius <= 1e-9 * mesh.edge_length:
+            on_hint = mesh.hint_vertices[hint]
+            alpha, _ = polyline_directions(line, mesh.points[on_hint])
+            out[k] = HintSupport(on_hint, np.ones(len(on_hint)), alpha, len(on_hint), True, np.full(len(on_hint), 0.5))
+        elif len(line) == 2 and np.linalg.norm(line[1] - line[0]) > 0:
+            straight.append((k, radius))
         else:
-            out[k] = hint_support(geometry, hint, line, s, max_width, weighting)
-    if batch:
-        slots = [k for k, _ in batch]
-        segments = np.array([polylines[k] for k in slots], dtype=float)  # (H, 2, 2)
-        radii = np.array([r for _, r in batch])
-        counts = [len(mesh.hint_vertices[hints[k]]) for k in slots]
-        for k, sup in zip(slots, _straight_soft_supports(geometry, [hints[k] for k in slots], segments, radii, counts, weighting)):
-            out[k] = sup
+            curved.append((k, radius))
+    for batch, clip in ((straight, _clip_straight), (curved, _clip_curved)):
+        if batch:
+            slots = [k for k, _ in batch]
+            lines = Polylines.of([polylines[k] for k in slots])
+            radii = np.array([r for _, r in batch])
+            which, candidates, overlap, centre = clip(geometry, lines, radii)
+            supports = _soft_supports(geometry, [hints[k] for k in slots], lines, which, candidates, overlap, centre, weighting)
+            for k, sup in zip(slots, supports):
+                out[k] = sup
     return out  # type: ignore[return-value]
 
 
-def _straight_soft_supports(
-    geometry: MeshGeometry,
-    hints: list[int],
-    segments: NDArray[np.float64],
-    radii: NDArray[np.float64],
-    counts: list[int],
-    weighting: Weighting,
-) -> list[HintSupport]:
-    """Supports of H straight soft hints (segments (H, 2, 2), radii (H,) mm), in vectorised passes."""
+def _clip_straight(
+    geometry: MeshGeometry, lines: Polylines, radii: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(hint, triangle)`` candidate pairs (sorted) of straight hints' rectangles, their overlap areas and centroids.
+
+    Candidates are the triangles with a corner in the rectangle grown by the
+    longest side of any triangle (every triangle that meets it has one).
+    """
+    start, end = lines.seg_start[lines.seg_first], lines.seg_end[lines.seg_first]  # (H, 2): one segment each
+    d = end - start
+    length = np.linalg.norm(d, axis=1)
+    axis = d / length[:, None]
+    grow = geometry.triangle_diameters.max()
+    p, tris = geometry.mesh.points, geometry.mesh.triangles
+    which, candidates = [], []
+    step = max(1, _CHUNK // (4 * len(tris)))
+    for lo in range(0, len(start), step):
+        sl = slice(lo, lo + step)
+        rx, ry = p[None, :, 0] - start[sl, None, 0], p[None, :, 1] - start[sl, None, 1]  # (h, V)
+        along = rx * axis[sl, None, 0] + ry * axis[sl, None, 1]
+        across = ry * axis[sl, None, 0] - rx * axis[sl, None, 1]
+        close = (along > -grow) & (along < length[sl, None] + grow) & (np.abs(across) < radii[sl, None] + grow)
+        w, c = np.nonzero(close[:, tris].any(axis=2))  # a corner is close
+        which.append(w + lo)
+        candidates.append(c)
+    which, candidates = np.concatenate(which), np.concatenate(candidates)
+    overlap, centre = clip_to_rectangle(geometry.triangle_corners[candidates], start[which], end[which], radii[which])
+    return which, candidates, overlap, centre
+
+
+def _clip_curved(
+    geometry: MeshGeometry, lines: Polylines, radii: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """As :func:`_clip_straight` for polyline hints: their GEOS buffers, clipped by :func:`clip_to_polygons`."""
     import shapely
 
+    regions = shapely.buffer(lines.shapes, radii, cap_style="flat", join_style="round")
+    which, candidates = geometry.triangles_meeting(shapely.bounds(regions))
+    overlap, centre = clip_to_polygons(geometry.triangle_corners[candidates], which, regions)
+    return which, candidates, overlap, centre
+
+
+def _soft_supports(
+    geometry: MeshGeometry,
+    hints: list[int],
+    lines: Polylines,
+    which: NDArray[np.int64],
+    candidates: NDArray[np.int64],
+    overlap: NDArray[np.float64],
+    centre: NDArray[np.float64],
+    weighting: Weighting,
+) -> list[HintSupport]:
+    """Supports of H soft hints from their triangles' overlaps with their regions, rows ``(hint, triangle)``.
+
+    Rows must be sorted by ``(hint, triangle)``. Keeps the triangles with an
+    overlap that are connected, through shared edges within the hint's set,
+    to a triangle touching one of the hint's vertices; weights are the
+    covered share of each vertex's one-ring (area or hat-weighted); the
+    directions are the hint's tangents at the vertices' closest points.
+
+    On a convex sheet the search is skipped: there every region is connected
+    to its hint (each of its points sees its closest point of the hint along
+    a segment inside the region and the sheet), so a path inside it from any
+    of its triangles to the hint crosses only triangles that overlap it.
+    """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     mesh = geometry.mesh
     V, T, H = mesh.num_vertices, mesh.num_triangles, len(hints)
-    regions = shapely.buffer(shapely.linestrings(segments), radii, cap_style="flat", join_style="round")
-    which, candidates = geometry.tree.query(regions)
-    order = np.lexsort((candidates, which))
-    which, candidates = which[order].astype(np.int64), candidates[order].astype(np.int64)
-    overlap, centre = clip_to_rectangle(
-        mesh.points[mesh.triangles[candidates]], segments[which, 0], segments[which, 1], radii[which]
-    )
     keep = overlap > 1e-12 * mesh.triangles_area[candidates]
     which, candidates, overlap, centre = which[keep], candidates[keep], overlap[keep], centre[keep]
     corners = mesh.triangles[candidates]  # (C, 3)
-    # seeds: triangles touching their own hint's vertices
-    on_keys = np.sort(np.concatenate([h * V + mesh.hint_vertices[g] for h, g in enumerate(hints)]))
-    touching = np.isin(which[:, None] * V + corners, on_keys).any(axis=1)
-    # connectivity within each hint's candidates: rows keyed (hint, triangle), sorted
-    row_keys = which * T + candidates
-    nb = geometry.triangle_neighbors[candidates]  # (C, 3)
-    nb_keys = which[:, None] * T + nb
-    at = np.minimum(np.searchsorted(row_keys, nb_keys), len(row_keys) - 1)
-    linked = (nb >= 0) & (row_keys[at] == nb_keys)
-    r, side = np.nonzero(linked)
-    n = len(candidates)
-    _, label = connected_components(coo_matrix((np.ones(len(r)), (r, at[r, side])), shape=(n, n)), directed=False)
-    connected = np.isin(label, np.unique(label[touching]))
-    which, corners, overlap, centre = which[connected], corners[connected], overlap[connected], centre[connected]
+    if not geometry.is_convex:
+        # seeds: triangles touching their own hint's vertices
+        on_keys = np.sort(np.concatenate([h * V + mesh.hint_vertices[g] for h, g in enumerate(hints)]))
+        touching = np.isin(which[:, None] * V + corners, on_keys).any(axis=1)
+        # connectivity within each hint's candidates: rows keyed (hint, triangle), sorted
+        row_keys = which * T + candidates
+        nb = geometry.triangle_neighbors[candidates]  # (C, 3)
+        nb_keys = which[:, None] * T + nb
+        at = np.minimum(np.searchsorted(row_keys, nb_keys), len(row_keys) - 1)
+        linked = (nb >= 0) & (row_keys[at] == nb_keys)
+        r, side = np.nonzero(linked)
+        n = len(candidates)
+        _, label = connected_components(coo_matrix((np.ones(len(r)), (r, at[r, side])), shape=(n, n)), directed=False)
+        connected = np.isin(label, np.unique(label[touching]))
+        which, corners, overlap, centre = which[connected], corners[connected], overlap[connected], centre[connected]
     if weighting == "hat":
         contrib = overlap[:, None] * _barycentric(mesh.points[corners], centre)
         totals = geometry.vertex_area / 3.0
@@ -302,51 +352,107 @@ def _straight_soft_supports(
     keys, covered = keys[covered > 0], covered[covered > 0]
     owner, vertices = keys // V, keys % V
     weights = np.minimum(covered / totals[vertices], 1.0)
+    alpha = lines.directions(owner, mesh.points[vertices])
     bounds = np.searchsorted(owner, np.arange(H + 1))
-    d = segments[:, 1] - segments[:, 0]
-    unit_dir = d / np.linalg.norm(d, axis=1)[:, None]
-    direction = np.mod(np.arctan2(unit_dir[:, 1], unit_dir[:, 0]), np.pi)  # as polyline_directions
     supports = []
-    for h in range(H):
+    for h, hint in enumerate(hints):
         sl = slice(bounds[h], bounds[h + 1])
         w = weights[sl]
-        unit = w * (0.5 * counts[h] / w.sum())  # preserves sum(theta) = count * m / 2
-        supports.append(HintSupport(vertices[sl], w, np.full(len(w), direction[h]), counts[h], False, unit))
+        count = len(mesh.hint_vertices[hint])
+        unit = w * (0.5 * count / w.sum())  # preserves sum(theta) = count * m / 2
+        supports.append(HintSupport(vertices[sl], w, alpha[sl], count, False, unit))
     return supports
 
 
-def _overlaps(
-    geometry: MeshGeometry, region, polyline: NDArray, radius: float, centroids: bool
-) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
-    """The triangles (C,) that may meet the region, their areas inside it (C,) and centroids (C, 2).
+@dataclass(frozen=True, eq=False)
+class Polylines:
+    """Several polylines (H), with what the fold field asks of them in batches.
 
-    A straight two-point hint's region is a rectangle: the triangles whose
-    bounding boxes meet its box are clipped analytically
-    (:func:`clip_to_rectangle`). Otherwise the triangles meeting the region
-    are found and clipped by GEOS, except those wholly inside. Some areas may
-    be zero; centroids are zeros when not asked for.
+    Attributes:
+        lines: the polylines, each (P_h, 2), P_h >= 2.
+        straight: (H,) whether a polyline is one segment of positive length.
+        direction: (H,) a straight polyline's direction, radians in ``[0, pi)`` (0 for the others).
+        boxes: (H, 4) bounding boxes ``(xmin, ymin, xmax, ymax)``.
+        seg_owner, seg_start, seg_end: every segment (S,) of every polyline, polyline by polyline.
+        seg_first: (H,) each polyline's first segment.
     """
-    import shapely
 
-    mesh = geometry.mesh
-    if len(polyline) == 2 and np.linalg.norm(polyline[1] - polyline[0]) > 0:
-        candidates = geometry.tree.query(region)
-        overlap, centre = clip_to_rectangle(mesh.points[mesh.triangles[candidates]], polyline[0], polyline[1], radius)
-        return candidates, overlap, centre if centroids else np.zeros_like(centre)
-    candidates = geometry.tree.query(region, predicate="intersects")
-    polygons = geometry.polygons[candidates]
-    shapely.prepare(region)
-    inside = shapely.contains_properly(region, polygons)
-    overlap = shapely.area(polygons)
-    centre = np.zeros((len(candidates), 2))
-    if centroids:
-        centre[inside] = mesh.points[mesh.triangles[candidates[inside]]].mean(axis=1)
-    cut = np.flatnonzero(~inside)
-    pieces = shapely.intersection(polygons[cut], region)
-    overlap[cut] = shapely.area(pieces)
-    if centroids:
-        centre[cut] = shapely.get_coordinates(shapely.centroid(pieces))
-    return candidates, overlap, centre
+    lines: tuple[NDArray[np.float64], ...]
+    straight: NDArray[np.bool_]
+    direction: NDArray[np.float64]
+    boxes: NDArray[np.float64]
+    seg_owner: NDArray[np.int64]
+    seg_start: NDArray[np.float64]
+    seg_end: NDArray[np.float64]
+    seg_first: NDArray[np.int64]
+
+    @classmethod
+    def of(cls, lines: list[NDArray[np.float64]]) -> Polylines:
+        """The batch of polylines (P_h, 2) given."""
+        lines = tuple(np.asarray(line, dtype=np.float64) for line in lines)
+        sizes = np.array([len(line) for line in lines])
+        seg_owner = np.repeat(np.arange(len(lines)), sizes - 1)
+        seg_start = np.concatenate([line[:-1] for line in lines])
+        seg_end = np.concatenate([line[1:] for line in lines])
+        d = seg_end - seg_start
+        length = np.linalg.norm(d, axis=1)
+        first = np.r_[0, np.cumsum(sizes - 1)[:-1]]
+        straight = (sizes == 2) & (length[first] > 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = d[first] / length[first, None]  # as polyline_directions: the unit vector's angle
+        direction = np.where(straight, np.mod(np.arctan2(unit[:, 1], unit[:, 0]), np.pi), 0.0)
+        boxes = np.array([np.r_[line.min(axis=0), line.max(axis=0)] for line in lines]).reshape(-1, 4)
+        return cls(lines, straight, direction, boxes, seg_owner, seg_start, seg_end, first)
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    @cached_property
+    def lengths(self) -> NDArray[np.float64]:
+        """(H,) arc lengths."""
+        return np.bincount(self.seg_owner, np.linalg.norm(self.seg_end - self.seg_start, axis=1), minlength=len(self))
+
+    @cached_property
+    def shapes(self):
+        """Shapely line strings (H,), built in one call."""
+        import shapely
+
+        sizes = [len(line) for line in self.lines]
+        return shapely.linestrings(np.concatenate(self.lines), indices=np.repeat(np.arange(len(self)), sizes))
+
+    def directions(self, owner: NDArray[np.int64], points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:func:`polyline_directions` (M,) radians at points (M, 2), each for the polyline ``owner`` (M,) names."""
+        return self.directions_and_distances(owner, points, distances=False)[0]
+
+    def directions_and_distances(
+        self, owner: NDArray[np.int64], points: NDArray[np.float64], distances: bool = True
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:func:`polyline_directions`: directions and distances (M,) of points (M, 2) to polylines ``owner`` (M,).
+
+        Straight polylines in one pass (a constant direction); the others one polyline at a time.
+        """
+        alpha = self.direction[owner]
+        dist = np.empty(len(points))
+        rows = self.straight[owner]
+        if distances and rows.any():
+            seg = self.seg_first[owner[rows]]
+            dist[rows] = _point_segment_distance(points[rows], self.seg_start[seg], self.seg_end[seg])
+        if not rows.all():
+            order = np.argsort(owner, kind="stable")
+            bounds = np.searchsorted(owner[order], np.arange(len(self) + 1))
+            for h in np.flatnonzero(~self.straight):
+                sel = order[bounds[h] : bounds[h + 1]]
+                if len(sel):
+                    alpha[sel], dist[sel] = polyline_directions(self.lines[h], points[sel])
+        return alpha, dist
+
+
+def _point_segment_distance(q: NDArray, a: NDArray, b: NDArray) -> NDArray[np.float64]:
+    """Distances (...) of points q (..., 2) to segments a-b (..., 2), broadcast."""
+    dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+    rx, ry = q[..., 0] - a[..., 0], q[..., 1] - a[..., 1]
+    t = np.clip((rx * dx + ry * dy) / np.maximum(dx * dx + dy * dy, 1e-300), 0.0, 1.0)
+    return np.hypot(rx - t * dx, ry - t * dy)
 
 
 def clip_to_rectangle(
@@ -394,23 +500,15 @@ def _clip_local(
     count = np.full(len(poly), 3)
     zero = np.zeros(len(poly))
     for a, b in (((1.0, 0.0), zero), ((-1.0, 0.0), length), ((0.0, 1.0), radius), ((0.0, -1.0), radius)):
-        m = poly.shape[1]
-        k = np.arange(m)
-        valid = k < count[:, None]
-        nxt = np.where(k + 1 < count[:, None], k + 1, 0)
-        q = np.take_along_axis(poly, nxt[..., None], axis=1)
         f = poly @ np.asarray(a) + b[:, None]
-        fq = np.take_along_axis(f, nxt, axis=1)
-        keep = valid & (f >= 0)
-        cross = valid & ((f >= 0) != (fq >= 0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(cross, f / (f - fq), 0.0)
-        out = np.stack([poly, poly + t[..., None] * (q - poly)], axis=2).reshape(len(poly), 2 * m, 2)
-        mask = np.stack([keep, cross], axis=2).reshape(len(poly), 2 * m)
-        order = np.argsort(~mask, axis=1, kind="stable")
-        count = mask.sum(axis=1)
-        width = max(int(count.max(initial=0)), 1)
-        poly = np.take_along_axis(out, order[:, :width, None], axis=1)
+        cut = np.flatnonzero(((np.arange(poly.shape[1]) < count[:, None]) & (f < 0)).any(axis=1))
+        if len(cut) == 0:  # no polygon reaches past this side
+            continue
+        piece, piece_count = _clip_half_plane(poly[cut], f[cut], count[cut])
+        if piece.shape[1] > poly.shape[1]:
+            poly = np.concatenate([poly, np.zeros((len(poly), piece.shape[1] - poly.shape[1], 2))], axis=1)
+        poly[cut, : piece.shape[1]] = piece
+        count[cut] = piece_count
     k = np.arange(poly.shape[1])
     valid = k < count[:, None]
     nxt = np.where(k + 1 < count[:, None], k + 1, 0)
@@ -421,6 +519,150 @@ def _clip_local(
         cs = np.where(signed[:, None] != 0, np.einsum("cm,cmk->ck", cross, poly + q) / (6.0 * signed[:, None]), 0.0)
     centre = start + cs[:, :1] * axis + cs[:, 1:] * normal
     return np.abs(signed), np.where(signed[:, None] != 0, centre, 0.0)
+
+
+def _clip_half_plane(poly: NDArray, f: NDArray, count: NDArray) -> tuple[NDArray, NDArray]:
+    """One Sutherland-Hodgman step: polygons (C, m, 2) of ``count`` (C,) vertices cut to ``f >= 0`` (f (C, m)).
+
+    Returns the pieces (C, m', 2) and their vertex counts (C,).
+    """
+    m = poly.shape[1]
+    k = np.arange(m)
+    valid = k < count[:, None]
+    nxt = np.where(k + 1 < count[:, None], k + 1, 0)
+    q = np.take_along_axis(poly, nxt[..., None], axis=1)
+    fq = np.take_along_axis(f, nxt, axis=1)
+    keep = valid & (f >= 0)
+    cross = valid & ((f >= 0) != (fq >= 0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(cross, f / (f - fq), 0.0)
+    out = np.stack([poly, poly + t[..., None] * (q - poly)], axis=2).reshape(len(poly), 2 * m, 2)
+    mask = np.stack([keep, cross], axis=2).reshape(len(poly), 2 * m)
+    order = np.argsort(~mask, axis=1, kind="stable")
+    count = mask.sum(axis=1)
+    width = max(int(count.max(initial=0)), 1)
+    return np.take_along_axis(out, order[:, :width, None], axis=1), count
+
+
+CLIP_TIE = 1e-12
+"""Boundary pieces shorter than this fraction of their edge, and crossings closer than this
+(in units of a triangle side) along a triangle's boundary, count as one point."""
+
+
+def _shoelace(p: NDArray, q: NDArray) -> NDArray[np.float64]:
+    """Green's theorem terms (..., 3) of directed segments p -> q (..., 2): area, x and y first moments."""
+    cross = p[..., 0] * q[..., 1] - q[..., 0] * p[..., 1]
+    return np.stack([0.5 * cross, (p[..., 0] + q[..., 0]) * cross / 6.0, (p[..., 1] + q[..., 1]) * cross / 6.0], axis=-1)
+
+
+def _perimeter_points(tri: NDArray, position: NDArray) -> NDArray[np.float64]:
+    """Points (K, 2) at perimeter positions (K,) in ``[0, 3]`` of triangles (K, 3, 2): ``k + t`` is on side ``k``."""
+    k = np.minimum(np.floor(position), 2).astype(np.int64)
+    r = np.arange(len(k))
+    return tri[r, k] + (position - k)[:, None] * (tri[r, (k + 1) % 3] - tri[r, k])
+
+
+def clip_to_polygons(tri: NDArray[np.float64], owner: NDArray[np.int64], regions) -> tuple[NDArray, NDArray]:
+    """Area (C,) and centroid (C, 2) of triangles (C, 3, 2) inside ``regions[owner]`` (shapely (multi-)polygons).
+
+    Exact, vectorised, by Green's theorem: the boundary of ``T & P`` is the
+    part of ``P``'s boundary strictly inside ``T`` (each edge clipped by
+    Cyrus-Beck against the three sides), closed by arcs of ``T``'s boundary
+    that run counter-clockwise from each point where ``P``'s boundary leaves
+    ``T`` to the next point where it enters. A triangle that no boundary
+    crosses is wholly inside or outside, as its centroid. The few that the
+    rules cannot settle (crossings that do not alternate, e.g. at a
+    near-tangency, or a boundary loop wholly inside one triangle) are
+    clipped by GEOS. Triangles are counter-clockwise; centroids of empty
+    pieces are zeros.
+    """
+    import shapely
+
+    n = len(tri)
+    parts, part_region = shapely.get_parts(regions, return_index=True)  # multi-polygons into polygons
+    oriented = shapely.orient_polygons(parts, exterior_cw=False)  # every ring with its region on the left
+    rings, ring_part = shapely.get_rings(oriented, return_index=True)
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    same = ring_of[1:] == ring_of[:-1]
+    ea, eb = coords[:-1][same], coords[1:][same]
+    edge_region = part_region[ring_part[ring_of[:-1][same]]]
+    c, e = box_pairs(np.column_stack([tri.min(axis=1), tri.max(axis=1)]), np.column_stack([np.minimum(ea, eb), np.maximum(ea, eb)]))
+    mine = owner[c] == edge_region[e]
+    origin = tri[:, 0]  # Green's theorem about each triangle's first corner: no cancellation
+    local = tri - origin[:, None]
+    c = c[mine]
+    a, d = ea[e[mine]] - origin[c], eb[e[mine]] - ea[e[mine]]
+    # Cyrus-Beck: s in (s_lo, s_hi) where f_k(a + s d) > 0 on all three sides
+    v = local[c]
+    side = np.roll(v, -1, axis=1) - v
+    fa = side[..., 0] * (a[:, None, 1] - v[..., 1]) - side[..., 1] * (a[:, None, 0] - v[..., 0])
+    fb = fa + side[..., 0] * d[:, None, 1] - side[..., 1] * d[:, None, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = fa / (fa - fb)
+    lower = np.where((fa <= 0) & (fb > 0), s, -np.inf)  # enters across side k
+    upper = np.where((fa > 0) & (fb <= 0), s, np.inf)  # leaves across side k
+    k_lo, k_hi = np.argmax(lower, axis=1), np.argmin(upper, axis=1)
+    rows = np.arange(len(c))
+    lo, hi = lower[rows, k_lo], upper[rows, k_hi]
+    s_lo, s_hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+    ok = ~((fa <= 0) & (fb <= 0)).any(axis=1) & (s_hi - s_lo > CLIP_TIE)
+    c, a, d, v, side = c[ok], a[ok], d[ok], v[ok], side[ok]
+    s_lo, s_hi, k_lo, k_hi, lo, hi = s_lo[ok], s_hi[ok], k_lo[ok], k_hi[ok], lo[ok], hi[ok]
+    p0, p1 = a + s_lo[:, None] * d, a + s_hi[:, None] * d
+    moments = np.zeros((n, 3))
+    np.add.at(moments, c, _shoelace(p0, p1))
+
+    def position(sel: NDArray, point: NDArray, k: NDArray) -> NDArray:
+        r = np.flatnonzero(sel)
+        vk, sk = v[r, k[r]], side[r, k[r]]
+        t = np.einsum("kd,kd->k", point[r] - vk, sk) / np.einsum("kd,kd->k", sk, sk)
+        return k[r] + np.clip(t, 0.0, 1.0)
+
+    enters, leaves = np.isfinite(lo), np.isfinite(hi)
+    ev_c = np.r_[c[leaves], c[enters]]
+    ev_pos = np.mod(np.r_[position(leaves, p1, k_hi), position(enters, p0, k_lo)], 3.0)
+    ev_pos[ev_pos > 3.0 - CLIP_TIE] = 0.0
+    ev_in = np.r_[np.zeros(leaves.sum(), dtype=bool), np.ones(enters.sum(), dtype=bool)]
+    order = np.lexsort((ev_in, ev_pos, ev_c))
+    ev_c, ev_pos, ev_in = ev_c[order], ev_pos[order], ev_in[order]
+    # an entry and an exit at one point are two pieces that meet on the side: the exit comes first
+    swap = np.flatnonzero((ev_c[1:] == ev_c[:-1]) & (ev_pos[1:] - ev_pos[:-1] <= CLIP_TIE) & ev_in[:-1] & ~ev_in[1:])
+    ev_in[swap], ev_in[swap + 1], ev_pos[swap + 1] = False, True, ev_pos[swap]
+    first = np.flatnonzero(np.r_[True, ev_c[1:] != ev_c[:-1]])[: len(ev_c)]
+    nxt = np.arange(len(ev_c)) + 1
+    nxt[np.r_[first[1:], len(ev_c)][: len(first)] - 1] = first  # cyclic within each triangle
+    unsettled = np.zeros(n, dtype=bool)
+    unsettled[ev_c[ev_in == ev_in[nxt]]] = True  # crossings that do not alternate
+    arc = np.flatnonzero(~ev_in & ~unsettled[ev_c])
+    q0, q1 = ev_pos[arc], ev_pos[nxt[arc]]
+    q1 = np.where(q1 < q0, q1 + 3.0, q1)
+    vt = local[ev_c[arc]]
+    start, end = _perimeter_points(vt, q0), _perimeter_points(vt, np.mod(q1, 3.0))
+    corner = np.floor(q0)[:, None] + np.arange(1, 4)  # the corners passed on the way, at most three
+    path = np.where((corner < q1[:, None])[..., None], vt[np.arange(len(vt))[:, None], corner.astype(np.int64) % 3], end[:, None])
+    path = np.concatenate([start[:, None], path, end[:, None]], axis=1)
+    np.add.at(moments, ev_c[arc], _shoelace(path[:, :-1], path[:, 1:]).sum(axis=1))
+    crossed = np.zeros(n, dtype=bool)
+    crossed[ev_c] = True
+    looped = np.zeros(n, dtype=bool)
+    looped[c] = True
+    unsettled |= looped & ~crossed
+    quiet = np.flatnonzero(~looped)
+    g = tri[quiet].mean(axis=1)
+    whole = quiet[shapely.contains_xy(regions[owner[quiet]], g[:, 0], g[:, 1])]
+    moments[whole] = _shoelace(local[whole], np.roll(local[whole], -1, axis=1)).sum(axis=1)
+    rest = np.flatnonzero(unsettled)
+    if len(rest):
+        pieces = shapely.intersection(shapely.polygons(tri[rest]), regions[owner[rest]])
+        area = shapely.area(pieces)
+        solid = area > 0
+        centre = np.zeros((len(rest), 2))
+        centre[solid] = shapely.get_coordinates(shapely.centroid(pieces[solid]))
+        moments[rest] = np.column_stack([area, area[:, None] * (centre - origin[rest])])
+    area = moments[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        centre = np.where(area[:, None] > 0, origin + moments[:, 1:] / area[:, None], 0.0)
+    return np.maximum(area, 0.0), centre
 
 
 def _barycentric(tri: NDArray, q: NDArray) -> NDArray:
@@ -494,25 +736,460 @@ def sum_rows(
     return out_alpha, out_theta
 
 
+# ------------------------------------------------------------- field plan
+FIELD_TABLE_LIMIT = 1 << 21
+"""Largest number of (row, sampled direction) entries for which :class:`FieldPlan` keeps the
+direction-only parts of the fold-summation profile; beyond, they are recomputed per field."""
+
+
+def _profile_sums(
+    x: NDArray, alphas: NDArray, w1: NDArray, ws: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
+    """The direction-dependent sums of the fold-summation profile at directions ``x`` (C,).
+
+    With ``D = (x - alpha_j) mod pi`` over the rows (K, C) and the row
+    weights ``w1 = w (1 - cos theta_j)``, ``ws = w sin theta_j``: ``A =
+    sum w1 sin^2 D``, ``B = sum w1 sin D cos D``, ``C = sum ws (sin D + (pi/2
+    - D) cos D)``, ``E = sum ws sin D``, ``F = sum ws (pi/2 - D) sin D``.
+    """
+    y = x[None, :] - alphas
+    D = y - np.floor(y * (1.0 / np.pi)) * np.pi
+    sD, cD = np.sin(D), np.cos(D)
+    lever = 0.5 * np.pi - D
+    sum_ = lambda u, v: np.einsum("kc,kc->c", u, v)
+    E = sum_(ws, sD)
+    return sum_(w1, sD * sD), sum_(w1, sD * cD), E + sum_(ws, lever * cD), E, sum_(ws, lever * sD)
+
+
+@dataclass(frozen=True, eq=False)
+class _OverlapGroup:
+    """Owners with ``k`` rows each, as fold summation sees them; rows padded to the plan's ``K``.
+
+    Arrays are row-major (K, M): the rows' hints, half-angles per radian
+    (zero in padding), directions and weights (one, zero in padding).
+    ``tables`` holds, for the ``S = max(16 k, 32)`` directions ``g``
+    sampled by :func:`fabkit.softfold.operations.fold_sum`, the parts of
+    the profile that depend on the directions only: with ``D = (g -
+    alpha_j) mod pi``, ``sin^2 D`` and ``sin D + (pi/2 - D) cos D`` (k, M, S).
+    """
+
+    owner: NDArray[np.int64]  # (M,)
+    hint: NDArray[np.int64]  # (K, M)
+    unit: NDArray[np.float64]  # (K, M)
+    alpha: NDArray[np.float64]  # (K, M)
+    weight: NDArray[np.float64]  # (K, M)
+    k: int
+    tables: tuple[NDArray, NDArray] | None
+
+    @property
+    def samples(self) -> int:
+        return max(16 * self.k, 32)
+
+    def sampled(self, w1: NDArray, ws: NDArray) -> tuple[NDArray, NDArray]:
+        """``sum w1 sin^2 D`` and ``sum ws (sin D + (pi/2 - D) cos D)`` (M, S) at the sampled directions."""
+        S, k = self.samples, self.k
+        if self.tables is not None:
+            s2, lever = self.tables
+            return np.einsum("kms,km->ms", s2, w1[:k]), np.einsum("kms,km->ms", lever, ws[:k])
+        grid = np.arange(S) * (np.pi / S)
+        out = [_profile_sums(np.full(len(self.owner), g), self.alpha, w1, ws) for g in grid]
+        return np.stack([o[0] for o in out], axis=1), np.stack([o[2] for o in out], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class FieldPlan:
+    """The fold field of fixed supports as a function of the magnitudes.
+
+    Built once per set of supports (:func:`field_plan`): the node rows
+    grouped by owner, the single-row owners, and for the owners where hints
+    overlap the direction-only parts of their fold summation. :meth:`field`
+    is then a few vectorised passes: the half-angles, two contractions per
+    group for the profile at the sampled directions, and one safeguarded
+    Newton refinement of every group's candidate minima at once. It is the
+    minimisation of :func:`fabkit.softfold.operations.fold_sum` (equal
+    weights; the same samples, brackets and tolerances), with the profile's
+    sums regrouped (``P - Q`` does not depend on the direction) and Newton
+    started at the vertex of the parabola through the three samples around
+    each candidate: the same minima, to rounding.
+    """
+
+    count: int
+    single_owner: NDArray[np.int64]
+    single_hint: NDArray[np.int64]
+    single_unit: NDArray[np.float64]
+    single_alpha: NDArray[np.float64]
+    groups: tuple[_OverlapGroup, ...]
+
+    def field(self, magnitudes: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Directions and half-angles (count,), radians, for the hints' magnitudes (H,) radians."""
+        m = np.asarray(magnitudes, dtype=np.float64)
+        alpha, theta = np.zeros(self.count), np.zeros(self.count)
+        alpha[self.single_owner] = self.single_alpha
+        theta[self.single_owner] = self.single_unit * m[self.single_hint]
+        if not self.groups:
+            return alpha, theta
+        parts = []
+        for group in self.groups:
+            t = group.unit * m[group.hint]  # (K, M)
+            w1, ws = group.weight * (1.0 - np.cos(t)), group.weight * np.sin(t)
+            wsum, w1sum = group.weight.sum(axis=0), w1.sum(axis=0)
+            a_sum, c_sum = group.sampled(w1, ws)
+            # P = pi/2 (W + A), Q = pi/2 (W - W1 + A), R = C: the profile g = P - sqrt(Q+^2 + R^2)
+            q = 0.5 * np.pi * ((wsum - w1sum)[:, None] + a_sum)
+            g = 0.5 * np.pi * (wsum[:, None] + a_sum) - np.hypot(np.maximum(q, 0.0), c_sum)
+            before, after = np.roll(g, 1, axis=1), np.roll(g, -1, axis=1)
+            cand = (g <= before) & (g < after)
+            cand[np.arange(len(g)), np.argmin(g, axis=1)] = True  # a flat profile has no strict minimum
+            prob, j = np.nonzero(cand)
+            step = np.pi / group.samples
+            curve = before[prob, j] - 2.0 * g[prob, j] + after[prob, j]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                shift = np.where(curve > 0, 0.5 * (before[prob, j] - after[prob, j]) / curve, 0.0)
+            parts.append((group.owner[prob], j * step, np.full(len(prob), step), np.clip(shift, -0.5, 0.5) * step,
+                          group.alpha[:, prob], w1[:, prob], ws[:, prob], wsum[prob], w1sum[prob]))
+        owner, grid, step, shift = (np.concatenate([p[k] for p in parts]) for k in range(4))
+        A, W1, WS = (np.concatenate([p[k] for p in parts], axis=1) for k in (4, 5, 6))
+        wsum, w1sum = (np.concatenate([p[k] for p in parts]) for k in (7, 8))
+        x, value, best_theta = _refine_profile_minima(A, W1, WS, wsum, w1sum, grid + shift, grid - step, grid + step)
+        order = np.lexsort((value, owner))
+        first = order[np.r_[True, owner[order][1:] != owner[order][:-1]]]
+        alpha[owner[first]] = np.mod(x[first], np.pi)
+        theta[owner[first]] = best_theta[first]
+        return alpha, theta
+
+
+def _refine_profile_minima(
+    alphas: NDArray, w1: NDArray, ws: NDArray, wsum: NDArray, w1sum: NDArray, x: NDArray, lo: NDArray, hi: NDArray
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Local minima of fold-summation profiles (C problems; rows (K, C)) from ``x`` (C,) in ``[lo, hi]``.
+
+    Steps of :func:`fabkit.softfold.operations.profile_newton_step`. Returns the minimiser,
+    ``g`` there and the optimal half-angle ``atan2(R, Q+)`` (C,).
+    """
+    from fabkit.softfold import operations as ops
+
+    half = 0.5 * np.pi
+    x, lo, hi = x.copy(), lo.copy(), hi.copy()
+    active = np.arange(len(x))
+    for _ in range(ops.PROFILE_ITERATIONS):
+        if len(active) == 0:
+            break
+        i = active
+        a_sum, b_sum, c_sum, e_sum, f_sum = _profile_sums(x[i], alphas[:, i], w1[:, i], ws[:, i])
+        Q, R = half * (wsum[i] - w1sum[i] + a_sum), c_sum
+        dQ, dR = np.pi * b_sum, -f_sum
+        ddQ, ddR = np.pi * w1sum[i] - 2.0 * np.pi * a_sum, 2.0 * e_sum - c_sum
+        x[i], lo[i], hi[i], done = ops.profile_newton_step(x[i], lo[i], hi[i], Q, R, dQ, dR, ddQ, ddR)
+        active = i[~done]
+    a_sum, _, c_sum, _, _ = _profile_sums(x, alphas, w1, ws)
+    Qp = np.maximum(half * (wsum - w1sum + a_sum), 0.0)
+    return x, half * (wsum + a_sum) - np.hypot(Qp, c_sum), np.arctan2(c_sum, Qp)
+
+
+def field_plan(
+    owner: NDArray[np.int64], alpha: NDArray[np.float64], unit: NDArray[np.float64], hint: NDArray[np.int64], count: int
+) -> FieldPlan:
+    """A :class:`FieldPlan` for rows ``(owner, alpha, unit, hint)`` (R,) over ``count`` owners.
+
+    A row contributes the folding operation ``(alpha, unit * m[hint])`` to its
+    owner; owners with several rows take their fold summation.
+    """
+    order = np.argsort(owner, kind="stable")
+    owner, alpha, unit, hint = owner[order], alpha[order], unit[order], hint[order]
+    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])[: len(owner)]
+    sizes = np.diff(np.r_[starts, len(owner)])
+    single = starts[sizes == 1]
+    multi = [int(k) for k in np.unique(sizes[sizes > 1])]
+    K = max(multi, default=0)
+    tabulate = sum(k * int((sizes == k).sum()) * max(16 * k, 32) for k in multi) <= FIELD_TABLE_LIMIT
+    groups = []
+    for k in multi:
+        first = starts[sizes == k]
+        idx = (first[:, None] + np.arange(K)[None, :]).T  # (K, M); rows past k are padding
+        pad = np.arange(K)[:, None] >= k
+        idx = np.where(pad, first[None, :], idx)
+        tables = None
+        if tabulate:
+            S = max(16 * k, 32)
+            grid = np.arange(S) * (np.pi / S)
+            a = alpha[idx[:k]][..., None]  # (k, M, 1)
+            y = grid - a
+            turns = np.floor(y * (1.0 / np.pi))
+            D = y - turns * np.pi
+            sign = 1.0 - 2.0 * (turns.astype(np.int64) & 1)  # (-1)^turns: sin, cos of y - turns pi
+            sa, ca, sg, cg = np.sin(a), np.cos(a), np.sin(grid), np.cos(grid)
+            sD, cD = sign * (sg * ca - cg * sa), sign * (cg * ca + sg * sa)
+            tables = (sD * sD, sD + (0.5 * np.pi - D) * cD)
+        groups.append(_OverlapGroup(
+            owner[first], hint[idx], np.where(pad, 0.0, unit[idx]), alpha[idx], np.where(pad, 0.0, np.ones(idx.shape)), k, tables
+        ))
+    return FieldPlan(count, owner[single], hint[single], unit[single], alpha[single], tuple(groups))
+
+
 # ------------------------------------------------------------- calibration
 def _single_threaded_blas():
-    """A context limiting BLAS to one thread if ``threadpoolctl`` is available, else a no-op."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - optional
-        from contextlib import nullcontext
-
-        return nullcontext()
-    return threadpool_limits(1, user_api="blas")
+    """A context limiting BLAS to one thread (a cached ``threadpoolctl`` controller: ~20 us a use)."""
+    return _blas_controller().limit(limits=1, user_api="blas")
 
 
-CALIBRATION_AMPLITUDE = 1e-4
-"""Half-angle (radians) of the linearised fold used to calibrate soft supports."""
+@lru_cache(maxsize=1)
+def _blas_controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
-def _vee(Q: NDArray) -> NDArray:
-    """Rotation vectors of near-identity rotations (K, 3, 3) -> (K, 3), to first order."""
-    return 0.5 * np.stack([Q[:, 2, 1] - Q[:, 1, 2], Q[:, 0, 2] - Q[:, 2, 0], Q[:, 1, 0] - Q[:, 0, 1]], axis=1)
+CALIBRATION_MARGIN = 3.0
+"""The bending of a soft hint is integrated over the triangles within its region's half-width
+plus this many edge lengths of the hint (where the frames have turned all the way)."""
+
+
+def wedge_operators(graph, pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+    """First-order matching rotations of the wedges of ``pairs`` (K,): (K, 2, 6) linear maps.
+
+    Global folding matches the two local folds of a pair's wedge (its one or
+    two shared triangles, six corners ``p_k``) by the rotation ``Q_ab`` that
+    best takes node ``b``'s fold onto ``a``'s, points weighted by a third of
+    their triangle's area ``A``, triangle normals by ``A^2``
+    (:func:`fabkit.softfold.globalfold.pair_rotations_between`). To first
+    order a fold lifts ``p_k`` by a height ``z_k`` and tilts a triangle's
+    normal by minus the gradient of the heights' linear interpolant, and the
+    best rotation is ``I + [omega]_x`` with ``omega_z = 0`` and ``(omega_x,
+    omega_y)`` the solution of a 2 x 2 weighted least-squares problem that is
+    linear in the height differences ``dz_k = z^b_k - z^a_k``. Returns that
+    map: ``(omega_x, omega_y) = M @ dz`` with ``dz`` ordered as the corners of
+    ``pair_triangles`` (a missing second triangle has weight zero).
+    """
+    mesh = graph.mesh
+    present = graph.pair_triangles[pairs] >= 0  # (K, 2)
+    tri = np.maximum(graph.pair_triangles[pairs], 0)
+    area = np.where(present, mesh.triangles_area[tri], 0.0)
+    corners = mesh.triangles[tri].reshape(-1, 6)
+    px, py = mesh.points[:, 0][corners], mesh.points[:, 1][corners]  # (K, 6)
+    w = np.repeat(area / 3.0, 3, axis=1)  # point weights
+    total = w.sum(axis=1)
+    x = px - (w * px).sum(axis=1)[:, None] / total[:, None]
+    y = py - (w * py).sum(axis=1)[:, None] / total[:, None]
+    gx, gy = _p1_gradients(mesh)
+    gx, gy = gx[tri].reshape(-1, 6), gy[tri].reshape(-1, 6)  # each corner's basis function on its triangle
+    v = area**2  # normal weights
+    vv, vr = v.sum(axis=1), np.repeat(v, 3, axis=1)
+    # normal equations: [Syy + V, -Sxy; -Sxy, Sxx + V] omega = [c1; c2] . dz
+    m11 = np.einsum("kc,kc->k", w * y, y) + vv
+    m22 = np.einsum("kc,kc->k", w * x, x) + vv
+    m12 = -np.einsum("kc,kc->k", w * x, y)
+    c1 = -w * y - vr * gy
+    c2 = w * x + vr * gx
+    den = m11 * m22 - m12 * m12
+    out = np.empty((len(pairs), 2, 6))
+    out[:, 0] = (m22 / den)[:, None] * c1 - (m12 / den)[:, None] * c2
+    out[:, 1] = (m11 / den)[:, None] * c2 - (m12 / den)[:, None] * c1
+    return out
+
+
+def _p1_gradients(mesh: SheetMesh) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gradients (T, 3) x and y of each triangle's three linear basis functions (1 at one corner, 0 at the others)."""
+    p = mesh.points[mesh.triangles]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    gx = np.column_stack([e1[:, 1] - e2[:, 1], e2[:, 1], -e1[:, 1]]) / det[:, None]
+    gy = np.column_stack([e2[:, 0] - e1[:, 0], -e2[:, 0], e1[:, 0]]) / det[:, None]
+    return gx, gy
+
+
+def first_order_pair_rotations(
+    graph, pairs: NDArray[np.int64], alpha_a: NDArray, theta_a: NDArray, alpha_b: NDArray, theta_b: NDArray
+) -> NDArray[np.float64]:
+    """Rotation vectors (K, 3) of ``Q_ab`` for small folds at both nodes of ``pairs`` (K,), to first order.
+
+    The derivative at ``theta = 0`` of
+    :func:`fabkit.softfold.globalfold.pair_rotations_between` (which is
+    ``I + [omega]_x + O(theta^2)``), for folds ``(alpha, theta)`` (K,) at
+    each pair's nodes ``a`` and ``b``; ``pairs`` may repeat. A fold of
+    direction ``alpha`` at centre ``c`` lifts a corner ``p`` by ``theta |n .
+    (p - c)|``, ``n = (-sin alpha, cos alpha)``; see :func:`wedge_operators`.
+    """
+    along_x = first_order_turns(graph, pairs, np.zeros(len(pairs)), alpha_a, theta_a, alpha_b, theta_b)
+    along_y = first_order_turns(graph, pairs, np.full(len(pairs), 0.5 * np.pi), alpha_a, theta_a, alpha_b, theta_b)
+    return np.column_stack([along_x, along_y, np.zeros(len(pairs))])
+
+
+def first_order_turns(
+    graph,
+    pairs: NDArray[np.int64],
+    axis: NDArray[np.float64],
+    alpha_a: NDArray,
+    theta_a: NDArray,
+    alpha_b: NDArray,
+    theta_b: NDArray,
+) -> NDArray[np.float64]:
+    """``omega . (cos axis, sin axis, 0)`` (K,): the first-order turn of ``Q_ab`` about in-plane axes (K,) radians.
+
+    As :func:`first_order_pair_rotations`, projected on the way: the wedge
+    operator's two rows are combined before they meet the heights.
+    """
+    mesh = graph.mesh
+    unique, inverse = np.unique(pairs, return_inverse=True)
+    operator = wedge_operators(graph, unique)  # (U, 2, 6)
+    operator = np.cos(axis)[:, None] * operator[inverse, 0] + np.sin(axis)[:, None] * operator[inverse, 1]  # (K, 6)
+    corners = mesh.triangles[np.maximum(graph.pair_triangles[pairs], 0)].reshape(-1, 6)
+    px, py = mesh.points[:, 0][corners], mesh.points[:, 1][corners]  # (K, 6)
+    centre = mesh.points[graph.node_vertex[graph.pairs[pairs]]]  # (K, 2, 2): a, b
+
+    def lift(alpha: NDArray, theta: NDArray, c: NDArray) -> NDArray:
+        ny, nx = np.cos(alpha), -np.sin(alpha)
+        offset = c[:, 0] * nx + c[:, 1] * ny
+        return theta[:, None] * np.abs(px * nx[:, None] + py * ny[:, None] - offset[:, None])
+
+    dz = lift(alpha_b, theta_b, centre[:, 1]) - lift(alpha_a, theta_a, centre[:, 0])
+    return np.einsum("kj,kj->k", operator, dz)
+
+
+def calibrate_supports(
+    graph, geometry: MeshGeometry, supports: list[HintSupport], polylines: list[NDArray], radii: list[float]
+) -> list[HintSupport]:
+    """Rescale soft supports so that their bending integrates to magnitude x hint length.
+
+    The paper's box filter keeps ``sum theta_i`` equal to that of the sharp
+    hint, but global folding turns a soft band of V-shaped local folds by less
+    than the sum suggests (about 0.87 of the magnitude on quality Delaunay
+    meshes, whatever the resolution). Here the filter's shape (``theta_i``
+    proportional to ``w_i``) is kept and only its scale is set, from the
+    linearised global response. For small folds the pair rotations are
+    ``I + [omega]_x`` with ``omega`` linear in the half-angles
+    (:func:`first_order_pair_rotations`, closed form; only the turn about
+    the hint's tangent is needed, :func:`first_order_turns`), and the frame solve
+    is linear in them: one solve with the factored graph Laplacian (all soft
+    hints at once, one right-hand side each) gives each node's frame
+    rotation ``psi`` about the hint's tangent per unit scale, whose
+    integrated bending :func:`integrated_bending` over the band and
+    :data:`CALIBRATION_MARGIN` edge lengths around it should be ``m L``.
+    """
+    soft = [k for k, s in enumerate(supports) if not s.sharp]
+    if not soft:
+        return list(supports)
+    mesh = graph.mesh
+    n, V, H = graph.num_nodes, mesh.num_vertices, len(soft)
+    a, b = graph.pairs[:, 0], graph.pairs[:, 1]
+    # the rows (hint column, pair) of every pair with a node in the column's support, and each end's
+    # support row (-1 outside), from a table (columns, V) of support rows, a few columns at a time
+    offset = np.cumsum([0] + [len(supports[k].vertices) for k in soft])
+    va, vb = graph.node_vertex[a], graph.node_vertex[b]
+    col, pair, row_a, row_b = [], [], [], []
+    step = max(1, _CHUNK // max(V, len(a)))
+    for lo in range(0, H, step):
+        table = np.full((min(step, H - lo), V), -1, dtype=np.int64)
+        for c in range(lo, lo + len(table)):
+            table[c - lo, supports[soft[c]].vertices] = np.arange(offset[c], offset[c + 1])
+        ra, rb = table[:, va], table[:, vb]  # (h, P)
+        w, q = np.nonzero((ra >= 0) | (rb >= 0))
+        col.append(w + lo)
+        pair.append(q)
+        row_a.append(ra[w, q])
+        row_b.append(rb[w, q])
+    col, pair, row_a, row_b = (np.concatenate(x) for x in (col, pair, row_a, row_b))
+    sup_alpha = np.concatenate([supports[k].alpha for k in soft])
+    sup_theta = np.concatenate([supports[k].weights for k in soft])
+    pick = lambda values, row: np.where(row >= 0, values[np.maximum(row, 0)], 0.0)
+    # the bending rotation: about the hint's tangent at the pair's midpoint
+    lines = Polylines.of([polylines[k] for k in soft])
+    centre = mesh.points[graph.node_vertex]
+    tangent = lines.directions(col, 0.5 * (centre[a[pair]] + centre[b[pair]]))
+    turn = first_order_turns(
+        graph, pair, tangent, pick(sup_alpha, row_a), pick(sup_theta, row_a), pick(sup_alpha, row_b), pick(sup_theta, row_b)
+    )
+    flux = graph.pair_weights[pair] * turn
+    rhs = (np.bincount(b[pair] * H + col, flux, minlength=n * H) - np.bincount(a[pair] * H + col, flux, minlength=n * H))
+    rhs = rhs.reshape(n, H)
+    free, lap = graph.frame_laplacian
+    psi = np.zeros_like(rhs)
+    with _single_threaded_blas():  # many small supernodal BLAS calls: threads only contend
+        psi[free] = lap.solve(np.ascontiguousarray(rhs[free]))
+    # each hint's bending over the triangles within its region's half-width and a margin of the hint
+    reach = np.array([radii[k] for k in soft]) + CALIBRATION_MARGIN * mesh.edge_length
+    owner, tris = triangles_near(geometry, lines, reach)
+    along = lines.directions(owner, geometry.triangle_centroids[tris])
+    density = _bending_density(mesh, psi[mesh.triangles[tris], owner[:, None]], tris, along)
+    bending_all = np.bincount(owner, density, minlength=H)
+    out = list(supports)
+    for c, k in enumerate(soft):
+        sup = supports[k]
+        bending = float(bending_all[c])
+        length = float(lines.lengths[c])
+        if not np.isfinite(bending) or abs(bending) < 1e-12 * length:
+            continue
+        out[k] = HintSupport(
+            sup.vertices, sup.weights, sup.alpha, sup.hint_vertex_count, False, sup.weights * (length / abs(bending))
+        )
+    return out
+
+
+def triangles_near(
+    geometry: MeshGeometry, lines: Polylines, reach: NDArray[np.float64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Pairs ``(polyline, triangle)``, sorted, of triangles at distance at most ``reach`` (H,) from polylines (H,).
+
+    A triangle is near when a corner is within ``reach``, and far when every
+    corner is beyond ``reach`` plus its longest side. Between the two, per
+    polyline segment (the closest points of a triangle and a segment that do
+    not cross include a corner or an end of the segment): near when an end
+    is within ``reach`` of a side or inside, or the segment crosses a side.
+    """
+    mesh = geometry.mesh
+    V, tris = mesh.num_vertices, mesh.triangles
+    owner, tri, closest = [], [], []
+    straight = np.flatnonzero(lines.straight)
+    step = max(1, _CHUNK // (4 * len(tris)))
+    for lo in range(0, len(straight), step):  # straight polylines: every vertex's distance, then the corners'
+        h = straight[lo : lo + step]
+        seg = lines.seg_first[h]
+        dist = _point_segment_distance(mesh.points[None], lines.seg_start[seg][:, None], lines.seg_end[seg][:, None])
+        corner = dist[:, tris].min(axis=2)  # (h, T)
+        w, t = np.nonzero(corner <= (reach[h] + geometry.triangle_diameters.max())[:, None])
+        owner.append(h[w])
+        tri.append(t)
+        closest.append(corner[w, t])
+    curved = np.flatnonzero(~lines.straight)
+    if len(curved):  # the others: the triangles in their grown boxes, each vertex's distance once
+        w, t = geometry.triangles_meeting(lines.boxes[curved] + np.outer(reach[curved], [-1, -1, 1, 1]))
+        keys, inverse = np.unique(curved[w, None] * V + tris[t], return_inverse=True)
+        _, dist = lines.directions_and_distances(keys // V, mesh.points[keys % V])
+        owner.append(curved[w])
+        tri.append(t)
+        closest.append(dist[inverse.reshape(-1, 3)].min(axis=1))
+    owner, tri, closest = np.concatenate(owner), np.concatenate(tri), np.concatenate(closest)
+    order = np.lexsort((tri, owner))
+    owner, tri, closest = owner[order], tri[order], closest[order]
+    near = closest <= reach[owner]
+    shell = np.flatnonzero(~near & (closest <= reach[owner] + geometry.triangle_diameters[tri]))
+    if len(shell):
+        seg_owner, seg_a, seg_b = lines.seg_owner, lines.seg_start, lines.seg_end
+        r = reach[seg_owner]
+        seg_boxes = np.column_stack([np.minimum(seg_a, seg_b) - r[:, None], np.maximum(seg_a, seg_b) + r[:, None]])
+        row, seg = box_pairs(geometry.triangle_boxes[tri[shell]], seg_boxes)
+        mine = seg_owner[seg] == owner[shell[row]]
+        row, seg = row[mine], seg[mine]
+        hit = _segments_reach_triangles(geometry.triangle_corners[tri[shell[row]]], seg_a[seg], seg_b[seg], r[seg])
+        near[shell[np.unique(row[hit])]] = True
+    return owner[near], tri[near]
+
+
+def _segments_reach_triangles(p: NDArray, a: NDArray, b: NDArray, r: NDArray) -> NDArray[np.bool_]:
+    """Whether segments a-b (K, 2) come within ``r`` (K,) of triangles (K, 3, 2) that no corner of is within ``r``.
+
+    Then the closest points are an end of the segment and a side, unless
+    the segment crosses a side or lies inside.
+    """
+    q = np.roll(p, -1, axis=1)
+    cross = lambda u, w: u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
+    side = q - p
+    sa, sb = cross(side, a[:, None] - p), cross(side, b[:, None] - p)  # the ends against each side's line
+    d = (b - a)[:, None]
+    pa, pq = cross(d, p - a[:, None]), cross(d, q - a[:, None])  # each side's ends against the segment's line
+    hit = ((sa * sb <= 0) & (pa * pq <= 0)).any(axis=1) | (sa >= 0).all(axis=1)  # crosses, or starts inside
+    for end in (a, b):
+        hit |= (_point_segment_distance(end[:, None], p, q) <= r[:, None]).any(axis=1)
+    return hit
 
 
 def integrated_bending(
@@ -543,128 +1220,3 @@ def _bending_density(
     gx = (g1 * d2[:, 1] - g2 * d1[:, 1]) / det
     gy = (g2 * d1[:, 0] - g1 * d2[:, 0]) / det
     return 0.5 * np.abs(det) * (gx * normal[:, 0] + gy * normal[:, 1])
-
-
-def _linestrings(polylines: list[NDArray[np.float64]]):
-    """Shapely line strings (H,) of polylines of any lengths, built in one call."""
-    import shapely
-
-    sizes = [len(line) for line in polylines]
-    return shapely.linestrings(np.concatenate(polylines), indices=np.repeat(np.arange(len(polylines)), sizes))
-
-
-def _directions_of(
-    polylines: list[NDArray[np.float64]], owner: NDArray[np.int64], points: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """:func:`polyline_directions` (M,) radians of points (M, 2), each for the polyline ``owner`` (M,) names.
-
-    Straight two-point polylines are done in one pass (a constant direction);
-    the others one polyline at a time.
-    """
-    alpha = np.empty(len(points))
-    straight = np.array([len(line) == 2 and np.linalg.norm(line[1] - line[0]) > 0 for line in polylines], dtype=bool)
-    if straight.any():
-        ends = np.array([line if ok else np.zeros((2, 2)) for line, ok in zip(polylines, straight)])
-        d = ends[:, 1] - ends[:, 0]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = d / np.linalg.norm(d, axis=1)[:, None]
-        direction = np.mod(np.arctan2(unit[:, 1], unit[:, 0]), np.pi)
-        rows = straight[owner]
-        alpha[rows] = direction[owner[rows]]
-    for h in np.flatnonzero(~straight):
-        rows = np.flatnonzero(owner == h)
-        if len(rows):
-            alpha[rows], _ = polyline_directions(polylines[h], points[rows])
-    return alpha
-
-
-def calibrate_supports(
-    graph, geometry: MeshGeometry, supports: list[HintSupport], polylines: list[NDArray], radii: list[float]
-) -> list[HintSupport]:
-    """Rescale soft supports so that their bending integrates to magnitude x hint length.
-
-    The paper's box filter keeps ``sum theta_i`` equal to that of the sharp
-    hint, but global folding turns a soft band of V-shaped local folds by less
-    than the sum suggests (about 0.87 of the magnitude on quality Delaunay
-    meshes, whatever the resolution). Here the filter's shape (``theta_i``
-    proportional to ``w_i``) is kept and only its scale is set, from the
-    linearised global response: the frame solve is linear in small rotations,
-    so one solve with the factored Laplacian (all soft hints at once) gives
-    the integrated bending per unit scale (:func:`integrated_bending`; the
-    frame rotations about the hint's tangent, one scalar Laplace solve per
-    hint), and the scale makes it ``m L``.
-    """
-    import shapely
-
-    from scipy.sparse import csr_matrix
-
-    from fabkit.softfold.globalfold import pair_rotations_between
-
-    soft = [k for k, s in enumerate(supports) if not s.sharp]
-    if not soft:
-        return list(supports)
-    mesh = graph.mesh
-    n = graph.num_nodes
-    a, b = graph.pairs[:, 0], graph.pairs[:, 1]
-    centre = mesh.points[graph.node_vertex]
-    # every soft hint's linearised field at once: rows (hint column, pair) over the pairs it moves,
-    # from sparse (H, V) tables of the supports
-    sup_col = np.concatenate([np.full(len(supports[k].vertices), c) for c, k in enumerate(soft)])
-    sup_vertex = np.concatenate([supports[k].vertices for k in soft])
-    shape = (len(soft), mesh.num_vertices)
-    member = csr_matrix((np.ones(len(sup_col)), (sup_col, sup_vertex)), shape=shape)  # (H, V)
-    at_node = member[:, graph.node_vertex].tocsr()  # (H, N): the nodes of each support
-    incidence = csr_matrix(
-        (np.ones(2 * len(a)), (np.r_[a, b], np.r_[np.arange(len(a)), np.arange(len(a))])), shape=(n, len(a))
-    )
-    touched = (at_node @ incidence).tocoo()  # (H, P): the pairs with a node in the support
-    order = np.lexsort((touched.col, touched.row))
-    col, pair = touched.row[order].astype(np.int64), touched.col[order].astype(np.int64)
-    pa, pb = a[pair], b[pair]
-    # support row of (hint column, vertex) by binary search on the sorted keys
-    keys = sup_col * mesh.num_vertices + sup_vertex
-    by_key = np.argsort(keys, kind="stable")  # the identity when each support's vertices are sorted
-    keys = keys[by_key]
-
-    def support_row(node: NDArray) -> NDArray:
-        query = col * mesh.num_vertices + graph.node_vertex[node]
-        at = np.minimum(np.searchsorted(keys, query), len(keys) - 1)
-        return np.where(keys[at] == query, by_key[at], -1)  # -1: node not in the support
-
-    row_a, row_b = support_row(pa), support_row(pb)
-    sup_alpha = np.concatenate([supports[k].alpha for k in soft])
-    sup_theta = CALIBRATION_AMPLITUDE * np.concatenate([supports[k].weights for k in soft])
-    pick = lambda values, row: np.where(row >= 0, values[np.maximum(row, 0)], 0.0)  # noqa: E731
-    Q = pair_rotations_between(
-        graph, pair, pick(sup_alpha, row_a), pick(sup_theta, row_a), pick(sup_alpha, row_b), pick(sup_theta, row_b)
-    )
-    # the bending rotation: about the hint's tangent at the pair's midpoint
-    soft_lines = [np.asarray(polylines[k], dtype=float) for k in soft]
-    alpha = _directions_of(soft_lines, col, 0.5 * (centre[pa] + centre[pb]))
-    tangent = np.column_stack([np.cos(alpha), np.sin(alpha), np.zeros(len(alpha))])
-    flux = graph.pair_weights[pair] * np.einsum("pi,pi->p", _vee(Q), tangent)
-    rhs = np.zeros((n, len(soft)))
-    np.add.at(rhs, (pb, col), flux)
-    np.add.at(rhs, (pa, col), -flux)
-    free, lap = graph.frame_laplacian
-    psi = np.zeros_like(rhs)
-    with _single_threaded_blas():  # many small supernodal BLAS calls: threads only contend
-        psi[free] = lap.solve(rhs[free])
-    # every soft hint's bending at once: the triangles near each band, keyed by hint column
-    near = shapely.buffer(_linestrings(soft_lines), np.array([radii[k] for k in soft]) + 3 * mesh.edge_length)
-    owner, tris = geometry.tree.query(near, predicate="intersects")
-    owner, tris = owner.astype(np.int64), tris.astype(np.int64)
-    tangent_at = _directions_of(soft_lines, owner, mesh.points[mesh.triangles[tris]].mean(axis=1))
-    density = _bending_density(mesh, psi[mesh.triangles[tris], owner[:, None]], tris, tangent_at)
-    bending_all = np.bincount(owner, density, minlength=len(soft)) / CALIBRATION_AMPLITUDE
-    out = list(supports)
-    for col, k in enumerate(soft):
-        sup = supports[k]
-        bending = float(bending_all[col])
-        length = float(np.linalg.norm(np.diff(polylines[k], axis=0), axis=1).sum())
-        if not np.isfinite(bending) or abs(bending) < 1e-12 * length:
-            continue
-        out[k] = HintSupport(
-            sup.vertices, sup.weights, sup.alpha, sup.hint_vertex_count, False, sup.weights * (length / abs(bending))
-        )
-    return out

@@ -431,18 +431,28 @@ def validate_geometry(fold_map: FoldMap, *, where: str | None = None) -> None:
     tol = fold_map.snap
     grown = sheet.buffer(10 * tol)
     rings = shapely.MultiLineString([np.vstack([r, r[:1]]) for r in (fold_map.boundary, *fold_map.holes)])
-    for i, f in enumerate(fold_map.folds):
-        steps = np.linalg.norm(np.diff(f.points, axis=0), axis=1)
-        if steps.sum() <= tol:
-            raise InputError(f"folds[{i}] has zero length", where=where)
-        line = shapely.LineString(f.points)
-        if not grown.covers(line):
-            outside = line.difference(grown)
-            p = shapely.get_coordinates(outside.representative_point() if not outside.is_empty else line)[0]
-            raise InputError(f"folds[{i}] leaves the sheet near {_fmt(p)}", where=where)
-        along = line.intersection(rings.buffer(tol))
-        if along.length > max(100 * tol, 1e-3 * h):
-            p = shapely.get_coordinates(along.representative_point())[0]
+    if fold_map.folds:
+        # every fold at once; the first fold with a problem is reported, its checks in this order
+        sizes = [len(f.points) for f in fold_map.folds]
+        lines = shapely.linestrings(
+            np.concatenate([f.points for f in fold_map.folds]), indices=np.repeat(np.arange(len(sizes)), sizes)
+        )
+        short = np.array([np.linalg.norm(np.diff(f.points, axis=0), axis=1).sum() <= tol for f in fold_map.folds])
+        shapely.prepare(grown)
+        leaves = ~short & ~shapely.covers(grown, lines)
+        edge_band = rings.buffer(tol)
+        along = shapely.intersection(lines, edge_band)
+        runs = ~short & ~leaves & (shapely.length(along) > max(100 * tol, 1e-3 * h))
+        bad = np.flatnonzero(short | leaves | runs)
+        if len(bad):
+            i = int(bad[0])
+            if short[i]:
+                raise InputError(f"folds[{i}] has zero length", where=where)
+            if leaves[i]:
+                outside = lines[i].difference(grown)
+                p = shapely.get_coordinates(outside.representative_point() if not outside.is_empty else lines[i])[0]
+                raise InputError(f"folds[{i}] leaves the sheet near {_fmt(p)}", where=where)
+            p = shapely.get_coordinates(along[i].representative_point())[0]
             raise InputError(f"folds[{i}] runs along the edge of the sheet near {_fmt(p)}", where=where)
     for i, p in enumerate(fold_map.pins):
         if not grown.covers(shapely.Point(p.at)):

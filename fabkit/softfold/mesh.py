@@ -38,6 +38,8 @@ angle bound this gives a mean edge length close to ``h``."""
 
 BOUNDARY_MARKER = 2
 HINT_MARKER = 10
+BOX_PAIRS_BRUTE_FORCE = 1 << 22
+"""Most pairs of boxes that :func:`box_pairs` tests all at once (beyond, an STR tree)."""
 
 
 
@@ -92,13 +94,11 @@ class SheetMesh:
     @cached_property
     def hint_vertices(self) -> tuple[NDArray[np.int64], ...]:
         """Vertices on each fold hint (sorted)."""
-        order = np.argsort(self.edges_hint, kind="stable")
-        hints = self.edges_hint[order]
-        out = []
-        for i in range(self.num_hints):
-            lo, hi = np.searchsorted(hints, [i, i + 1])
-            out.append(readonly(np.unique(self.edges[order[lo:hi]])))
-        return tuple(out)
+        on = self.edges_hint >= 0
+        V = self.num_vertices
+        keys = np.unique(np.repeat(self.edges_hint[on], 2) * V + self.edges[on].ravel())  # (hint, vertex), sorted
+        bounds = np.searchsorted(keys, np.arange(self.num_hints + 1) * V)
+        return tuple(readonly(keys[bounds[i] : bounds[i + 1]] - i * V) for i in range(self.num_hints))
 
     @cached_property
     def constraint_vertices(self) -> NDArray[np.int64]:
@@ -192,19 +192,142 @@ class _Path:
         return self.point_at(s)
 
 
-def _segment_crossings(a: _Path, b: _Path) -> tuple[NDArray, NDArray]:
-    """Arc positions on ``a`` and on ``b`` (K,) where their segments meet (ends included)."""
-    p, r = a.starts, a.ends - a.starts
-    q, s = b.starts, b.ends - b.starts
-    den = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
-    qp = q[None, :, :] - p[:, None, :]
+def _smallest_in_component(n: int, pairs: NDArray[np.int64]) -> NDArray[np.int64]:
+    """For each of ``n`` points the smallest index in its connected component of the graph ``pairs`` (K, 2).
+
+    Label propagation with pointer jumping: each round takes, for every
+    pair, the smaller of its two labels, then shortcuts labels to their
+    labels' labels; it stops when nothing changes.
+    """
+    label = np.arange(n)
+    if len(pairs) == 0:
+        return label
+    i, j = pairs[:, 0], pairs[:, 1]
+    while True:
+        low = np.minimum(label[i], label[j])
+        new = label.copy()
+        np.minimum.at(new, i, low)
+        np.minimum.at(new, j, low)
+        new = new[new]
+        if np.array_equal(new, label):
+            return label
+        label = new
+
+
+def _resample_open(paths: list[_Path], h: float, snap: float) -> list[NDArray[np.float64]]:
+    """:meth:`_Path.resampled` of open, unlocked paths, all at once: the same points (P_k, 2) per path.
+
+    Positions are sorted and deduplicated per path by one lexicographic sort;
+    each sampled position finds its segment by a merged sort with the paths'
+    segment starts (exact, as ``searchsorted`` on each path's own ``cum``).
+    """
+    if not paths:
+        return []
+    P = len(paths)
+    total = np.array([p.total for p in paths])
+    counts = np.array([len(p.positions) for p in paths])
+    owner = np.repeat(np.arange(P), counts)
+    pos = np.clip(np.concatenate([np.asarray(p.positions, dtype=np.float64) for p in paths]), 0.0, total[owner])
+    order = np.lexsort((pos, owner))
+    owner, pos = owner[order], pos[order]
+    first = np.r_[True, owner[1:] != owner[:-1]]
+    distinct = first | np.r_[True, pos[1:] != pos[:-1]]  # np.unique per path
+    owner, pos, first = owner[distinct], pos[distinct], first[distinct]
+    keep = first | np.r_[True, np.diff(pos) > snap]
+    keep[first] = True
+    owner, pos = owner[keep], pos[keep]
+    last = np.r_[owner[1:] != owner[:-1], True]
+    pos[last] = total[owner[last]]
+    base, gap = pos[~last], np.r_[np.diff(pos), 0.0][~last]
+    pieces = np.maximum(1, np.ceil(gap / h - 1e-9)).astype(np.int64)
+    within = np.arange(int(pieces.sum())) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    sample = np.repeat(base, pieces) + within * np.repeat(gap / pieces, pieces)
+    sample_owner = np.repeat(owner[~last], pieces)
+    # each path ends at its total length
+    sample = np.r_[sample, total]
+    sample_owner = np.r_[sample_owner, np.arange(P)]
+    order = np.argsort(sample_owner, kind="stable")
+    sample, sample_owner = sample[order], sample_owner[order]
+    # segment of each sample: searchsorted(cum, s, "right") - 1 within its path, clipped to its segments
+    nseg = np.array([len(p.starts) for p in paths])
+    cum = np.concatenate([p.cum[:-1] for p in paths])
+    cum_owner = np.repeat(np.arange(P), nseg)
+    kind = np.r_[np.zeros(len(cum), dtype=np.int64), np.ones(len(sample), dtype=np.int64)]  # starts first at ties
+    merged = np.lexsort((kind, np.r_[cum, sample], np.r_[cum_owner, sample_owner]))
+    starts_before = np.cumsum(kind[merged] == 0)
+    at = np.empty(len(merged), dtype=np.int64)
+    at[merged] = starts_before
+    seg_offset = np.r_[0, np.cumsum(nseg)[:-1]]
+    k = np.clip(at[len(cum):] - seg_offset[sample_owner] - 1, 0, nseg[sample_owner] - 1) + seg_offset[sample_owner]
+    a = np.concatenate([p.starts for p in paths])[k]
+    b = np.concatenate([p.ends for p in paths])[k]
+    lengths = np.concatenate([p.lengths for p in paths])[k]
+    t = (sample - cum[k]) / np.maximum(lengths, 1e-300)
+    out = a + t[:, None] * (b - a)
+    out[t == 0] = a[t == 0]
+    out[t == 1] = b[t == 1]
+    return np.split(out, np.cumsum(np.bincount(sample_owner, minlength=P))[:-1])
+
+
+def _add_hint_crossings(paths: list[_Path], tol: float) -> None:
+    """Add to both paths the arc positions where segments of two different hints meet (ends included).
+
+    Segment pairs whose boxes, grown by ``tol``, meet (:func:`box_pairs`) are
+    intersected as lines, the meeting parameters allowed ``1e-12`` beyond
+    each segment's ends.
+    """
+    if len(paths) < 2:
+        return
+    owner = np.concatenate([np.full(len(p.starts), i) for i, p in enumerate(paths)])
+    starts = np.concatenate([p.starts for p in paths])
+    ends = np.concatenate([p.ends for p in paths])
+    cum = np.concatenate([p.cum[:-1] for p in paths])
+    lengths = np.concatenate([p.lengths for p in paths])
+    boxes = np.column_stack([np.minimum(starts, ends) - tol, np.maximum(starts, ends) + tol])
+    i, j = box_pairs(boxes, boxes)
+    other = owner[i] < owner[j]
+    i, j = i[other], j[other]
+    p, r = starts[i], ends[i] - starts[i]
+    q, s = starts[j], ends[j] - starts[j]
+    den = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
+    qp = q - p
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (qp[..., 0] * s[None, :, 1] - qp[..., 1] * s[None, :, 0]) / den
-        u = (qp[..., 0] * r[:, None, 1] - qp[..., 1] * r[:, None, 0]) / den
+        t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / den
+        u = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / den
     eps = 1e-12
     hit = (np.abs(den) > 1e-300) & (t >= -eps) & (t <= 1 + eps) & (u >= -eps) & (u <= 1 + eps)
+    path = np.r_[owner[i[hit]], owner[j[hit]]]
+    position = np.r_[cum[i[hit]] + np.clip(t[hit], 0, 1) * lengths[i[hit]], cum[j[hit]] + np.clip(u[hit], 0, 1) * lengths[j[hit]]]
+    order = np.argsort(path, kind="stable")
+    path, position = path[order], position[order]
+    bounds = np.searchsorted(path, np.arange(len(paths) + 1))
+    for k in np.flatnonzero(np.diff(bounds)):
+        paths[k].positions.extend(position[bounds[k] : bounds[k + 1]].tolist())
+
+
+def box_pairs(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Index pairs ``(i, j)``, sorted, of boxes ``a`` (n, 4) and ``b`` (m, 4) that meet, boundaries included.
+
+    Boxes are ``(xmin, ymin, xmax, ymax)``. All pairs are tested at once up
+    to :data:`BOX_PAIRS_BRUTE_FORCE` of them; beyond, an STR tree of ``b`` answers.
+    """
+    n, m = len(a), len(b)
+    if n * m > BOX_PAIRS_BRUTE_FORCE:
+        import shapely
+
+        i, j = shapely.STRtree(shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3])).query(
+            shapely.box(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+        )
+        order = np.lexsort((j, i))
+        return i[order].astype(np.int64), j[order].astype(np.int64)
+    hit = (
+        (a[:, None, 0] <= b[None, :, 2])
+        & (a[:, None, 2] >= b[None, :, 0])
+        & (a[:, None, 1] <= b[None, :, 3])
+        & (a[:, None, 3] >= b[None, :, 1])
+    )
     i, j = np.nonzero(hit)
-    return a.cum[i] + np.clip(t[i, j], 0, 1) * a.lengths[i], b.cum[j] + np.clip(u[i, j], 0, 1) * b.lengths[j]
+    return i.astype(np.int64), j.astype(np.int64)
 
 
 def _arc(rings: list[_Path], ends: NDArray, snap: float, what: str) -> tuple[int, float, float]:
@@ -314,9 +437,10 @@ def _snap_ends(hints: list[NDArray], pins: NDArray, tol: float) -> None:
 def _check_hint_overlaps(fold_map: FoldMap, snap: float) -> None:
     import shapely
 
-    lines = np.array([shapely.LineString(f.points) for f in fold_map.folds])
-    if len(lines) < 2:
+    if len(fold_map.folds) < 2:
         return
+    sizes = [len(f.points) for f in fold_map.folds]
+    lines = shapely.linestrings(np.concatenate([f.points for f in fold_map.folds]), indices=np.repeat(np.arange(len(sizes)), sizes))
     a, b = shapely.STRtree(lines).query(lines, predicate="intersects")
     keep = a < b
     a, b = a[keep], b[keep]
@@ -346,14 +470,16 @@ def mesh_fold_map(fold_map: FoldMap, *, min_angle: float = MIN_ANGLE) -> SheetMe
     hints = [np.array(f.points) for f in fold_map.folds]
     pins = np.array([p.at for p in fold_map.pins]).reshape(-1, 2)
 
-    # points on the boundary: hint vertices and pins near a ring go onto it
+    # points on the boundary: hint vertices and pins near a ring go onto it (all hints at once per ring)
+    split = np.cumsum([len(poly) for poly in hints])[:-1]
     for ring in rings:
-        for poly in hints:
-            dist, s = ring.project(poly)
+        if hints:
+            points = np.vstack(hints)
+            dist, s = ring.project(points)
             near = dist <= tol
-            if near.any():
-                ring.positions.extend(s[near].tolist())
-                poly[near] = ring.point_at(s[near])
+            ring.positions.extend(s[near].tolist())
+            points[near] = ring.point_at(s[near])
+            hints = np.split(points, split)
         if len(pins):
             dist, s = ring.project(pins)
             near = dist <= tol
@@ -362,41 +488,27 @@ def mesh_fold_map(fold_map: FoldMap, *, min_angle: float = MIN_ANGLE) -> SheetMe
     _snap_ends(hints, pins, tol)
     paths = [_Path(poly, False) for poly in hints]
     # hint vertices that touch a ring, crossings and T-junctions between hints, pins on hints
-    for path, poly in zip(paths, hints):
-        on_ring = np.zeros(len(poly), dtype=bool)
+    if hints:
+        on_ring = np.zeros(int(sum(len(poly) for poly in hints)), dtype=bool)
         for ring in rings:
-            on_ring |= ring.project(poly)[0] <= snap
-        path.positions.extend(path.cum[np.flatnonzero(on_ring)].tolist())
-        if len(pins):
+            on_ring |= ring.project(np.vstack(hints))[0] <= snap
+        for path, touches in zip(paths, np.split(on_ring, split)):
+            path.positions.extend(path.cum[np.flatnonzero(touches)].tolist())
+    if len(pins):
+        for path in paths:
             dist, s = path.project(pins)
             path.positions.extend(s[dist <= snap].tolist())
-    boxes = np.array([[p.vertices.min(axis=0), p.vertices.max(axis=0)] for p in paths]).reshape(-1, 2, 2)
-    for i in range(len(paths)):
-        for j in range(i + 1, len(paths)):
-            if (boxes[i, 0] > boxes[j, 1] + tol).any() or (boxes[j, 0] > boxes[i, 1] + tol).any():
-                continue
-            si, sj = _segment_crossings(paths[i], paths[j])
-            paths[i].positions.extend(si.tolist())
-            paths[j].positions.extend(sj.tolist())
+    _add_hint_crossings(paths, tol)
     stitched = _add_stitches(fold_map, rings, h, snap)
 
     ring_points = [ring.resampled(h, snap) for ring in rings]
-    hint_points = [path.resampled(h, snap) for path in paths]
+    hint_points = _resample_open(paths, h, snap)
     pieces = ring_points + hint_points + ([pins] if len(pins) else [])
     raw = np.vstack(pieces)
     # one vertex per point (within the snapping distance)
     tree = cKDTree(raw)
     pairs = tree.query_pairs(tol, output_type="ndarray")
-    rep = np.arange(len(raw))
-    if len(pairs):
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
-        g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(raw), len(raw)))
-        _, label = connected_components(g, directed=False)
-        first = np.full(label.max() + 1, len(raw))
-        np.minimum.at(first, label, np.arange(len(raw)))
-        rep = first[label]
+    rep = _smallest_in_component(len(raw), pairs)
     uniq, index = np.unique(rep, return_inverse=True)
     vertices = raw[uniq]
     offsets = np.cumsum([0] + [len(p) for p in pieces])
@@ -442,18 +554,18 @@ def mesh_fold_map(fold_map: FoldMap, *, min_angle: float = MIN_ANGLE) -> SheetMe
         points, tris = points[used], renumber[tris]
 
     n = len(points)
-    sides = np.sort(np.stack([tris, np.roll(tris, -1, axis=1)], axis=-1).reshape(-1, 2), axis=1)
-    keys = sides[:, 0] * n + sides[:, 1]
-    edge_keys, inverse = np.unique(keys, return_inverse=True)
+    rolled = np.roll(tris, -1, axis=1)
+    keys = (np.minimum(tris, rolled) * n + np.maximum(tris, rolled)).ravel()
+    order = np.argsort(keys, kind="stable")  # each edge's sides in triangle order
+    sorted_keys = keys[order]
+    first = np.r_[True, sorted_keys[1:] != sorted_keys[:-1]]
+    edge_of = np.cumsum(first) - 1
+    edge_keys = sorted_keys[first]
     edges = np.column_stack([edge_keys // n, edge_keys % n])
     edges_triangles = np.full((len(edges), 2), -1, dtype=np.int64)
-    tri_of_side = np.repeat(np.arange(len(tris)), 3)
-    order = np.argsort(inverse, kind="stable")
-    inv_sorted = inverse[order]
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = inv_sorted[1:] != inv_sorted[:-1]
-    edges_triangles[inv_sorted[first], 0] = tri_of_side[order[first]]
-    edges_triangles[inv_sorted[~first], 1] = tri_of_side[order[~first]]
+    tri_of_side = order // 3
+    edges_triangles[edge_of[first], 0] = tri_of_side[first]
+    edges_triangles[edge_of[~first], 1] = tri_of_side[~first]
 
     seg = np.asarray(out["segments"], dtype=np.int64)
     seg_marker = np.asarray(out["segment_markers"], dtype=np.int64).ravel()
@@ -462,7 +574,7 @@ def mesh_fold_map(fold_map: FoldMap, *, min_angle: float = MIN_ANGLE) -> SheetMe
     pos = np.searchsorted(edge_keys, _edge_keys(seg[is_hint], n))
     edges_hint[pos] = seg_marker[is_hint] - HINT_MARKER
 
-    locate = cKDTree(points)
+    locate = cKDTree(points) if stitched or len(pins) else None
     stitch_pairs = []
     for ra, pa, rb, pb in stitched:
         _, ia = locate.query(rings[ra].point_at(pa))

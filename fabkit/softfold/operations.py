@@ -340,6 +340,34 @@ def _profile(P: NDArray, Q: NDArray, R: NDArray) -> tuple[NDArray, NDArray, NDAr
     return P - S, S, Qp
 
 
+def profile_newton_step(
+    x: NDArray, lo: NDArray, hi: NDArray, Q: NDArray, R: NDArray, dQ: NDArray, dR: NDArray, ddQ: NDArray, ddR: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray[np.bool_]]:
+    """One Newton step on ``g'`` of fold-summation profiles (C,), safeguarded by bisection.
+
+    ``g = P - sqrt(Q+^2 + R^2)`` (``Q+ = max(Q, 0)``; ``P' = Q'``) at ``x``
+    inside the bracket ``[lo, hi]`` of a minimum, with the first and second
+    derivatives of ``Q`` and ``R``. Returns the new point, the narrowed
+    bracket and which problems have converged (bracket below
+    :data:`PROFILE_TOLERANCE`, or a Newton step below
+    :data:`NEWTON_STEP_TOLERANCE`, which leaves an error of its square).
+    """
+    Qp = np.maximum(Q, 0.0)
+    S = np.hypot(Qp, R)
+    dQp, ddQp = np.where(Q > 0, dQ, 0.0), np.where(Q > 0, ddQ, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = (Qp * dQp + R * dR) / S
+        d1 = np.where(S > 0, dQ - cross, dQ)
+        d2 = np.where(S > 0, ddQ - (dQp**2 + Qp * ddQp + dR**2 + R * ddR) / S + cross**2 / S, ddQ)
+        newton = x - d1 / d2
+    low = np.where(d1 > 0, lo, x)
+    high = np.where(d1 < 0, hi, x)
+    ok = (d2 > 0) & (newton >= low) & (newton <= high)
+    step = np.where(ok, newton, 0.5 * (low + high))
+    done = (high - low <= PROFILE_TOLERANCE) | (ok & (np.abs(step - x) <= NEWTON_STEP_TOLERANCE))
+    return step, low, high, done
+
+
 def minimize_profile(
     alphas: NDArray, thetas: NDArray, weights: NDArray, samples: int
 ) -> tuple[NDArray, NDArray, NDArray]:
@@ -377,24 +405,7 @@ def minimize_profile(
             break
         terms = _profile_terms(x[idx, None], A[:, idx], T[:, idx], W[:, idx], 2)
         P, Q, R, dQ, dR, ddQ, ddR = (t[:, 0] for t in terms)
-        _, S, Qp = _profile(P, Q, R)
-        dQp, ddQp = np.where(Q > 0, dQ, 0.0), np.where(Q > 0, ddQ, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cross = (Qp * dQp + R * dR) / S
-            d1 = dQ - cross
-            d2 = ddQ - (dQp**2 + Qp * ddQp + dR**2 + R * ddR) / S + cross**2 / S
-        d1 = np.where(S > 0, d1, dQ)
-        d2 = np.where(S > 0, d2, ddQ)
-        xi = x[idx]
-        l, h = np.where(d1 > 0, lo[idx], xi), np.where(d1 > 0, xi, hi[idx])
-        l, h = np.where(d1 == 0, xi, l), np.where(d1 == 0, xi, h)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = xi - d1 / d2
-        ok = (d2 > 0) & (newton >= l) & (newton <= h)
-        xn = np.where(ok, newton, 0.5 * (l + h))
-        lo[idx], hi[idx], x[idx] = l, h, xn
-        # a Newton step this short leaves an error of its square: converged
-        done = (h - l <= PROFILE_TOLERANCE) | (ok & (np.abs(xn - xi) <= NEWTON_STEP_TOLERANCE))
+        x[idx], lo[idx], hi[idx], done = profile_newton_step(x[idx], lo[idx], hi[idx], Q, R, dQ, dR, ddQ, ddR)
         active[idx[done]] = False
     P, Q, R = (t[:, 0] for t in _profile_terms(x[:, None], A, T, W, 0))
     value, _, Qp = _profile(P, Q, R)

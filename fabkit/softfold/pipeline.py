@@ -22,13 +22,14 @@ from fabkit.errors import InputError
 from fabkit.model import CreasePattern, FoldedState
 from fabkit.softfold.field import (
     Contributions,
+    FieldPlan,
     HintSupport,
     MeshGeometry,
     Weighting,
     calibrate_supports,
     contributions,
+    field_plan,
     hint_supports,
-    sum_rows,
 )
 from fabkit.softfold.foldmap import FoldMap, fold_map_dict, read_fold_map
 from fabkit.softfold.globalfold import FoldingGraph, FrameSolver, GlobalFold, build_graph, fold_globally
@@ -37,6 +38,9 @@ from fabkit.softfold.post import SurfaceMeasures, shape_matching, surface_measur
 
 PathLike = Union[str, os.PathLike]
 Normalization = Literal["curvature", "paper"]
+
+PLANS_KEPT = 8
+"""Fold-field plans (one per set of sharpness values) a :class:`SoftFolder` keeps."""
 
 
 def _now() -> float:
@@ -141,7 +145,9 @@ class SoftFolder:
             :func:`fabkit.softfold.globalfold.solve_frames`.
 
     ``fold()`` may be called any number of times with new magnitudes or
-    sharpness; supports are computed once per sharpness value.
+    sharpness; supports are computed once per sharpness value, and the fold
+    field's magnitude-independent parts (:func:`fabkit.softfold.field.field_plan`)
+    once per set of sharpness values.
     """
 
     def __init__(
@@ -169,9 +175,10 @@ class SoftFolder:
         self.graph.frame_structure.ordered_structure(self.graph.frame_order)
         self._last: GlobalFold | None = None  # frames and factor of the last fold, for re-solves
         self._supports: dict[tuple[int, float], HintSupport] = {}
+        self._plans: dict[tuple[float, ...], FieldPlan] = {}
         self._copies = _copy_table(self.graph)
         self._patterns: dict[tuple, CreasePattern] = {}
-        self._supports_for([f.sharpness for f in fold_map.folds])
+        self._plan_for([f.sharpness for f in fold_map.folds])
         self.preprocessing_time = _now() - start
 
     # ----------------------------------------------------------- supports
@@ -192,14 +199,24 @@ class SoftFolder:
                 self._supports[(i, float(sharpness[i]))] = sup
         return [self._supports[(i, float(s))] for i, s in enumerate(sharpness)]
 
+    def _plan_for(self, sharpness: list[float]) -> FieldPlan:
+        """The fold field of the supports at these sharpness values, as a function of the magnitudes."""
+        key = tuple(float(s) for s in sharpness)
+        if key not in self._plans:
+            supports = self._supports_for(list(key))
+            rows = contributions(supports, np.ones(len(supports)))  # theta: the half-angle per radian
+            owner, alpha, source = _node_rows(self.graph, self._copies, rows)
+            if len(self._plans) >= PLANS_KEPT:
+                del self._plans[next(iter(self._plans))]  # the oldest
+            self._plans[key] = field_plan(owner, alpha, rows.theta[source], rows.hint[source], self.graph.num_nodes)
+        return self._plans[key]
+
     # -------------------------------------------------------------- field
     def node_field(
         self, magnitudes: NDArray[np.float64], sharpness: list[float]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The folding operation of every node (N,): directions and half-angles, radians."""
-        rows = contributions(self._supports_for(sharpness), magnitudes)
-        owner, alpha, theta = _node_rows(self.graph, self._copies, rows)
-        return sum_rows(owner, alpha, theta, self.graph.num_nodes)
+        return self._plan_for(sharpness).field(np.asarray(magnitudes, dtype=np.float64))
 
     # --------------------------------------------------------------- fold
     def fold(
@@ -308,7 +325,7 @@ def _copy_table(graph: FoldingGraph) -> _CopyTable:
 
 
 def _node_rows(graph: FoldingGraph, copies: _CopyTable, rows: Contributions) -> tuple[NDArray, NDArray, NDArray]:
-    """Per-vertex contribution rows to per-node rows.
+    """Per-vertex contribution rows to per-node rows ``(node, alpha, source row)``.
 
     A whole vertex takes all its rows. A copy (on edge ``e`` of a split
     vertex) takes the row of the hint that ``e`` lies on, with the edge's
@@ -316,10 +333,10 @@ def _node_rows(graph: FoldingGraph, copies: _CopyTable, rows: Contributions) -> 
     its own edges only, so the copies between hints stay flat for it.
     """
     at_split = copies.is_split[rows.vertex]
-    keep = ~at_split
+    keep = np.flatnonzero(~at_split)
     owner = [rows.vertex[keep]]
     alpha = [rows.alpha[keep]]
-    theta = [rows.theta[keep]]
+    source = [keep]
     idx = np.flatnonzero(at_split)
     if len(idx):
         lo = np.searchsorted(copies.vertex, rows.vertex[idx], side="left")
@@ -332,8 +349,8 @@ def _node_rows(graph: FoldingGraph, copies: _CopyTable, rows: Contributions) -> 
         r, c, own = r[take], c[take], own[take]
         owner.append(copies.node[c])
         alpha.append(np.where(own, copies.edge_alpha[c], rows.alpha[r]))
-        theta.append(rows.theta[r])
-    return np.concatenate(owner), np.concatenate(alpha), np.concatenate(theta)
+        source.append(r)
+    return np.concatenate(owner), np.concatenate(alpha), np.concatenate(source)
 
 
 # ------------------------------------------------------------- one call

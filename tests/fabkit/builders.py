@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fabkit.model import CreasePattern
+from fabkit.softfold import FoldHint, FoldMap
 
 
 def grid(nx: int = 2, ny: int = 2, size: float = 1.0, interior: str = "M") -> CreasePattern:
     """An nx x ny grid of squares: boundary B, interior lines ``interior``."""
     v = [(x * size, y * size) for y in range(ny + 1) for x in range(nx + 1)]
-    idx = lambda x, y: y * (nx + 1) + x  # noqa: E731
+    idx = lambda x, y: y * (nx + 1) + x
     edges, assign = [], []
     for y in range(ny + 1):
         for x in range(nx):
@@ -57,3 +60,24 @@ def valley_fold_square(size: float = 2.0, angle: float = np.pi / 2):
         dx = v[i, 0] - h
         folded[i] = (h + dx * np.cos(angle), v[i, 1], dx * np.sin(angle))
     return cp, folded
+
+
+# ------------------------------------------------------------ soft folding
+RECT = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]])
+"""A 2 x 1 sheet."""
+
+
+def straight(magnitude_deg: float, sharpness: float, h: float = 0.05, width: float = 0.3) -> FoldMap:
+    return FoldMap(RECT, folds=(FoldHint([[1, 0], [1, 1]], math.radians(magnitude_deg), sharpness),),
+                   resolution=h, max_width=width)
+
+
+def plane_normal(points: np.ndarray) -> np.ndarray:
+    n = np.linalg.svd(points - points.mean(axis=0))[2][-1]
+    return n if n[2] >= 0 else -n
+
+
+def end_normal_angle(result, left: float = 0.1, right: float = 1.9) -> float:
+    flat, x = result.state.crease_pattern.vertices_coords, result.state.vertices_coords
+    a, b = plane_normal(x[flat[:, 0] < left]), plane_normal(x[flat[:, 0] > right])
+    return math.degrees(math.acos(min(1.0, abs(float(a @ b)))))

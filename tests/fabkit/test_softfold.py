@@ -27,7 +27,6 @@ from fabkit.softfold import (
     write_report,
     write_result,
 )
-from fabkit.softfold.field import MeshGeometry, clip_to_rectangle, hint_support, hint_supports
 from fabkit.softfold.mesh import mesh_fold_map
 from fabkit.softfold.operations import (
     fold_difference_quadrature,
@@ -37,26 +36,10 @@ from fabkit.softfold.operations import (
 )
 from fabkit.softfold.post import arap_stretch, gauss_curvature, surface_measures
 from fabkit.softfold.rotations import matching_rotations, nearest_rotations
+from tests.fabkit.builders import RECT, end_normal_angle, straight
 
-RECT = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]])
 angles = st.floats(0.0, math.pi, exclude_max=True)
 halves = st.floats(-math.pi / 2, math.pi / 2)
-
-
-def straight(magnitude_deg: float, sharpness: float, h: float = 0.05, width: float = 0.3) -> FoldMap:
-    return FoldMap(RECT, folds=(FoldHint([[1, 0], [1, 1]], math.radians(magnitude_deg), sharpness),),
-                   resolution=h, max_width=width)
-
-
-def plane_normal(points: np.ndarray) -> np.ndarray:
-    n = np.linalg.svd(points - points.mean(axis=0))[2][-1]
-    return n if n[2] >= 0 else -n
-
-
-def end_normal_angle(result, left: float = 0.1, right: float = 1.9) -> float:
-    flat, x = result.state.crease_pattern.vertices_coords, result.state.vertices_coords
-    a, b = plane_normal(x[flat[:, 0] < left]), plane_normal(x[flat[:, 0] > right])
-    return math.degrees(math.acos(min(1.0, abs(float(a @ b)))))
 
 
 # ------------------------------------------------------------ operations
@@ -146,7 +129,7 @@ class TestFoldOperations:
                 near = np.sum(w * fold_difference(alpha[:, None] + da, np.clip(theta + dt, -np.pi / 2, np.pi / 2)[:, None], a, t), axis=1)
                 assert (near >= ours - 1e-13).all()
             h = 1e-6  # central differences of the objective in (alpha, theta)
-            f = lambda x, y: np.sum(w * fold_difference(x[:, None], y[:, None], a, t), axis=1)  # noqa: E731
+            f = lambda x, y: np.sum(w * fold_difference(x[:, None], y[:, None], a, t), axis=1)
             interior = np.abs(theta) < np.pi / 2 - 1e-3
             g_a = (f(alpha + h, theta) - f(alpha - h, theta)) / (2 * h)
             g_t = (f(alpha, theta + h) - f(alpha, theta - h)) / (2 * h)
@@ -174,7 +157,7 @@ class TestFoldOperations:
         H = H + np.transpose(H, (0, 2, 1))
         radius = rng.uniform(0.1, 2.0, 200)
         p = trust_region_step(g, H, radius)
-        model = lambda q: np.einsum("ij,ij->i", g, q) + 0.5 * np.einsum("ij,ijk,ik->i", q, H, q)  # noqa: E731
+        model = lambda q: np.einsum("ij,ij->i", g, q) + 0.5 * np.einsum("ij,ijk,ik->i", q, H, q)
         assert (np.hypot(*p.T) <= radius * (1 + 1e-9)).all()
         r, phi = np.meshgrid(np.linspace(0, 1, 60), np.linspace(0, 2 * np.pi, 180))
         for rr, pp in zip(r.ravel(), phi.ravel()):
@@ -333,118 +316,6 @@ class TestMesh:
         assert len(mesh.stitch_pairs) >= 1 / fm.resolution
 
 
-# ------------------------------------------------------------------ field
-class TestFoldField:
-    def test_sharp_support_is_the_hint_with_half_the_magnitude(self):
-        fm = FoldMap(RECT, folds=(FoldHint([[0.3, 0], [1.7, 1]], 1.2, 1.0),), resolution=0.08)
-        mesh = mesh_fold_map(fm)
-        sup = hint_support(MeshGeometry(mesh), 0, fm.folds[0].points, 1.0, fm.max_width)
-        assert np.array_equal(sup.vertices, mesh.hint_vertices[0])
-        assert np.allclose(sup.half_angles(1.2), 0.6)
-        assert np.allclose(sup.alpha, math.atan2(1, 1.4))
-
-    def test_box_filter_keeps_the_integral_and_covers_the_offset_region(self):
-        fm = straight(-60, 0.25, h=0.06, width=0.4)
-        mesh = mesh_fold_map(fm)
-        geo = MeshGeometry(mesh)
-        sup = hint_support(geo, 0, fm.folds[0].points, 0.25, fm.max_width)
-        m = math.radians(-60)
-        # the paper's normalisation: sum of half-angles = that of the sharp hint
-        assert sup.half_angles(m).sum() == pytest.approx(len(mesh.hint_vertices[0]) * m / 2)
-        x = mesh.points[sup.vertices, 0]
-        radius = 0.75 * 0.4
-        assert x.min() > 1 - radius - 2.5 * fm.resolution and x.max() < 1 + radius + 2.5 * fm.resolution
-        inside = np.abs(x - 1) < radius - 2 * fm.resolution
-        assert np.allclose(sup.weights[inside], 1.0)  # whole one-rings in the region
-        assert (sup.weights > 0).all() and (sup.weights <= 1).all()
-        # sum of w_i A_i (vertex thirds) is the region's area
-        assert np.sum(sup.weights * geo.vertex_area[sup.vertices] / 3) == pytest.approx(2 * radius * 1.0, rel=1e-9)
-        assert np.allclose(sup.alpha, math.pi / 2)
-
-    def test_rectangle_clipping_matches_geos(self):
-        import shapely
-
-        rng = np.random.default_rng(4)
-        tri = rng.uniform(-1.0, 2.0, (400, 3, 2))
-        tri[:5] = [[0.5, 0.45], [0.6, 0.45], [0.55, 0.5]]  # wholly inside
-        tri[5:10] = [[5.0, 5.0], [6.0, 5.0], [5.0, 6.0]]  # wholly outside
-        start, end, radius = np.array([0.1, 0.2]), np.array([1.3, 0.9]), 0.35
-        region = shapely.buffer(shapely.LineString([start, end]), radius, cap_style="flat")
-        pieces = shapely.intersection(shapely.polygons(tri), region)
-        area, centre = clip_to_rectangle(tri, start, end, radius)
-        assert np.allclose(area, shapely.area(pieces), atol=1e-13)
-        assert area[5:10].max() == 0.0 and np.allclose(area[:5], 0.5 * 0.1 * 0.05)
-        solid = shapely.area(pieces) > 1e-6
-        geos_centre = np.array([shapely.get_coordinates(shapely.centroid(p))[0] for p in pieces[solid]])
-        assert np.allclose(centre[solid], geos_centre, atol=1e-10)
-
-    @pytest.mark.parametrize("weighting", ["area", "hat"])
-    def test_straight_hint_support_is_the_same_clipped_either_way(self, weighting):
-        # a two-point hint is clipped analytically; the same line given with a midpoint goes to GEOS
-        fm = FoldMap(RECT, folds=(FoldHint([[0.3, 0.0], [1.7, 1.0]], 1.0, 0.4),), resolution=0.07, max_width=0.3)
-        mesh = mesh_fold_map(fm)
-        geo = MeshGeometry(mesh)
-        line = fm.folds[0].points
-        fast = hint_support(geo, 0, line, 0.4, fm.max_width, weighting)
-        slow = hint_support(geo, 0, np.array([line[0], line.mean(axis=0), line[-1]]), 0.4, fm.max_width, weighting)
-        assert np.array_equal(fast.vertices, slow.vertices)
-        assert np.allclose(fast.weights, slow.weights, rtol=0, atol=1e-12)
-        assert np.allclose(fast.unit, slow.unit, rtol=0, atol=1e-12)
-
-    def test_rectangle_clipping_takes_one_band_per_triangle(self):
-        # per-triangle bands give, row by row, what each band gives on its own
-        rng = np.random.default_rng(7)
-        tri = rng.uniform(-1.0, 2.0, (300, 3, 2))
-        starts, ends = rng.uniform(0.0, 1.0, (3, 2)), rng.uniform(0.0, 1.0, (3, 2)) + 0.5
-        radii = np.array([0.1, 0.3, 0.6])
-        band = np.arange(300) % 3
-        area, centre = clip_to_rectangle(tri, starts[band], ends[band], radii[band])
-        for k in range(3):
-            a, c = clip_to_rectangle(tri[band == k], starts[k], ends[k], radii[k])
-            assert np.allclose(area[band == k], a, rtol=0, atol=1e-15)
-            assert np.allclose(centre[band == k], c, rtol=0, atol=1e-13)
-
-    @pytest.mark.parametrize("weighting", ["area", "hat"])
-    def test_batched_supports_equal_one_by_one(self, weighting):
-        # crossing straight soft hints (batched), a curved soft one (GEOS) and a sharp one
-        t = np.linspace(0.0, 1.0, 12)
-        folds = (
-            FoldHint([[0.0, 0.0], [2.0, 1.0]], 1.0, 0.5),
-            FoldHint([[0.0, 1.0], [2.0, 0.0]], -0.8, 0.3),
-            FoldHint(np.column_stack([0.4 + 0.1 * np.sin(np.pi * t), t]), 0.6, 0.6),
-            FoldHint([[1.6, 0.0], [1.6, 1.0]], -0.5, 1.0),
-        )
-        fm = FoldMap(RECT, folds=folds, resolution=0.08, max_width=0.3)
-        geo = MeshGeometry(mesh_fold_map(fm))
-        hints = [3, 0, 2, 1]  # any order, results in the order asked
-        sharp = [fm.folds[i].sharpness for i in hints]
-        lines = [fm.folds[i].points for i in hints]
-        batched = hint_supports(geo, hints, lines, sharp, fm.max_width, weighting)
-        for i, got in zip(hints, batched):
-            want = hint_support(geo, i, fm.folds[i].points, fm.folds[i].sharpness, fm.max_width, weighting)
-            assert np.array_equal(got.vertices, want.vertices)
-            assert got.sharp == want.sharp and got.hint_vertex_count == want.hint_vertex_count
-            assert np.allclose(got.weights, want.weights, rtol=0, atol=1e-14)
-            assert np.allclose(got.unit, want.unit, rtol=0, atol=1e-14)
-            assert np.allclose(got.alpha, want.alpha, rtol=0, atol=1e-14)
-
-    def test_overlapping_supports_are_summed(self):
-        fm = FoldMap(
-            RECT, folds=(FoldHint([[0.9, 0], [0.9, 1]], 1.0, 0.0), FoldHint([[1.1, 0], [1.1, 1]], 1.0, 0.0)),
-            resolution=0.08, max_width=0.3,
-        )
-        folder = SoftFolder(fm, normalization="paper")
-        a, t = folder.node_field(np.array([1.0, 1.0]), [0.0, 0.0])
-        s0, s1 = (folder._supports[(i, 0.0)] for i in (0, 1))
-        both = np.intersect1d(s0.vertices, s1.vertices)
-        assert len(both) > 10
-        t0 = s0.half_angles(1.0)[np.searchsorted(s0.vertices, both)]
-        t1 = s1.half_angles(1.0)[np.searchsorted(s1.vertices, both)]
-        assert np.allclose(t[both], (t0 + t1) / 2, atol=1e-7)  # parallel folds: the mean
-        only = np.setdiff1d(s0.vertices, s1.vertices)
-        assert np.allclose(t[only], s0.half_angles(1.0)[np.searchsorted(s0.vertices, only)])
-
-
 # ---------------------------------------------------------- global folding
 class TestGlobalFolding:
     def test_sharp_straight_fold_makes_two_flat_halves_at_90_degrees(self):
@@ -471,21 +342,6 @@ class TestGlobalFolding:
         assert result.measures.max_strain < 1e-9
         m = result.state.crease_pattern.edges_assignment == "M"
         assert np.allclose(np.degrees(result.state.edges_foldAngle[m]), -120.0)
-
-    def test_soft_fold_bends_smoothly_to_its_magnitude(self):
-        result = softfold(straight(-60, 0.0, h=0.05, width=0.3))
-        assert end_normal_angle(result) == pytest.approx(60.0, abs=1.5)
-        dihedral = np.degrees(np.abs(result.state.edges_foldAngle))
-        assert dihedral.max() < 8.0  # no crease: spread over the region
-        assert result.measures.mean_strain < 0.01
-        # a mountain: the ends go down
-        flat, x = result.state.crease_pattern.vertices_coords, result.state.vertices_coords
-        assert x[flat[:, 0] < 0.1, 2].mean() < -0.1
-        assert (result.state.crease_pattern.edges_assignment != "M").all()
-
-    def test_paper_normalisation_bends_less(self):
-        paper = softfold(straight(-60, 0.0, h=0.05, width=0.3), normalization="paper")
-        assert 45.0 < end_normal_angle(paper) < 57.0
 
     def test_pcg_and_direct_frames_agree_and_resolve_matches_fresh(self):
         fm = FoldMap(
