@@ -143,10 +143,23 @@ def part1(repeat: int) -> None:
     print(f"worst total ratio (pre + field + global): x{worst:.1f} (aim: x{AIM:g})")
 
 
+FRAME_METHODS = {0: "tree", 1: "cg", 2: "refined", 3: "direct", 4: "multilevel"}
+
+
+def frame_column(result) -> str:
+    """The frame solve of a fold: method and conjugate-gradient iterations."""
+    method = FRAME_METHODS.get(result.stats["frame_method"], "?")
+    its = result.stats["cg_iterations"]
+    return f"{method} {its}" if method not in ("tree", "direct") else method
+
+
 def part2(sizes: list[int]) -> None:
     print()
-    print("Part 2: growth (water-bomb 6 x 6, soft folds s = 0.6; ms)")
-    head = f"{'#V':>7s} {'nodes':>7s} | {'pre':>9s} {'field':>8s} {'global':>9s} {'re-solve':>9s} {'CG it':>6s}"
+    print("Part 2: growth (water-bomb 6 x 6, soft folds s = 0.6; ms; frames: method and CG iterations)")
+    head = (
+        f"{'#V':>7s} {'nodes':>7s} | {'pre':>9s} {'field':>8s} {'global':>9s} {'re-solve':>9s} | "
+        f"{'frames':>13s} {'re-solve':>13s}"
+    )
     print(head)
     print("-" * len(head))
     rows = []
@@ -166,7 +179,8 @@ def part2(sizes: list[int]) -> None:
         rows.append((v, pre, first.timings["fold_field"], first.timings["global_folding"], resolve))
         print(
             f"{v:7d} {folder.graph.num_nodes:7d} | {1e3 * pre:9.1f} {1e3 * first.timings['fold_field']:8.1f} "
-            f"{1e3 * first.timings['global_folding']:9.1f} {1e3 * resolve:9.1f} {again.stats['cg_iterations']:6d}"
+            f"{1e3 * first.timings['global_folding']:9.1f} {1e3 * resolve:9.1f} | "
+            f"{frame_column(first):>13s} {frame_column(again):>13s}"
         )
     if len(rows) >= 2:
         data = np.array(rows)
@@ -174,6 +188,10 @@ def part2(sizes: list[int]) -> None:
         names = ["pre-processing", "fold field", "global folding", "re-solve"]
         slopes = [np.polyfit(logv, np.log(data[:, k + 1]), 1)[0] for k in range(4)]
         print("growth exponents (t ~ V^k): " + ", ".join(f"{n} {s:.2f}" for n, s in zip(names, slopes)))
+        large = data[:, 0] >= 9000
+        if large.sum() >= 2:
+            slope = np.polyfit(logv[large], np.log(data[large, 3]), 1)[0]
+            print(f"global folding from 10,000 vertices: exponent {slope:.2f} (aim: 1.1 at most)")
 
 
 def main() -> None:

@@ -22,13 +22,14 @@ are summed by fold summation (:func:`fabkit.softfold.operations.fold_sum`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from fabkit.softfold.mesh import BOX_PAIRS_BRUTE_FORCE, SheetMesh, box_pairs
+from fabkit.softfold.threads import single_threaded_blas
 
 Weighting = Literal["area", "hat"]
 
@@ -927,18 +928,6 @@ def field_plan(
 
 
 # ------------------------------------------------------------- calibration
-def _single_threaded_blas():
-    """A context limiting BLAS to one thread (a cached ``threadpoolctl`` controller: ~20 us a use)."""
-    return _blas_controller().limit(limits=1, user_api="blas")
-
-
-@lru_cache(maxsize=1)
-def _blas_controller():
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
-
-
 CALIBRATION_MARGIN = 3.0
 """The bending of a soft hint is integrated over the triangles within its region's half-width
 plus this many edge lengths of the hint (where the frames have turned all the way)."""
@@ -1103,7 +1092,7 @@ def calibrate_supports(
     rhs = rhs.reshape(n, H)
     free, lap = graph.frame_laplacian
     psi = np.zeros_like(rhs)
-    with _single_threaded_blas():  # many small supernodal BLAS calls: threads only contend
+    with single_threaded_blas():  # many small supernodal BLAS calls: threads only contend
         psi[free] = lap.solve(np.ascontiguousarray(rhs[free]))
     # each hint's bending over the triangles within its region's half-width and a margin of the hint
     reach = np.array([radii[k] for k in soft]) + CALIBRATION_MARGIN * mesh.edge_length

@@ -18,14 +18,14 @@ pair suffices. Reconstruction solves two sparse least-squares problems:
 
 - frames: ``C_b = C_a Q_ab`` for every pair, the anchor node's frame fixed to
   the identity. The normal matrix is a connection Laplacian whose numbers
-  change with the fold field (its pattern does not): it is factored afresh
-  by SuperLU in a minimum-degree order computed once per mesh, or solved by
-  conjugate gradients preconditioned with the mesh's graph Laplacian
-  (factored once) in a rotated frame field -- the frames of a breadth-first
-  tree, or of the previous fold when magnitudes change -- in which the
-  system is close to that Laplacian; for a developable fold field the tree
-  frames are already the solution. The frames are then projected to the
-  nearest rotations. See :func:`solve_frames`.
+  change with the fold field (its pattern does not). For a developable fold
+  field the frames of a breadth-first tree are already the solution. Else,
+  on small meshes, it is factored afresh by SuperLU in a fill-reducing order
+  computed once per mesh; on large ones (from :data:`MULTILEVEL_MIN_NODES`
+  nodes) it is solved by conjugate gradients preconditioned with an
+  aggregation multigrid whose coarse spaces are built from local frames
+  (:mod:`fabkit.softfold.multilevel`), in time linear in the mesh. The
+  frames are then projected to the nearest rotations. See :func:`solve_frames`.
 - positions: ``v_b - v_a = C_a c_ab`` for every ordered pair. The normal
   matrix is the graph Laplacian with pinned nodes eliminated and stitched
   vertices merged into one unknown: factored once per mesh (SuperLU).
@@ -47,26 +47,50 @@ from scipy.sparse.linalg import splu
 
 from fabkit.errors import InputError
 from fabkit.model import readonly
+from fabkit.softfold import multilevel
 from fabkit.softfold.mesh import SheetMesh
 from fabkit.softfold.operations import fold_points
 from fabkit.softfold.rotations import matching_rotations, nearest_rotations
+from fabkit.softfold.threads import single_threaded_blas
 
-FrameSolver = Literal["auto", "pcg", "direct"]
+FrameSolver = Literal["auto", "pcg", "direct", "multilevel"]
+FRAME_SOLVERS = ("auto", "pcg", "direct", "multilevel")
 
 CG_TOLERANCE = 1e-9
 """Conjugate gradients stop when the preconditioned residual (about the error
 of the frames) is below this everywhere."""
 CG_MAX_ITERATIONS = 500
 CG_RESTART = 1e-3
+"""Preconditioned residual at which the ``"pcg"`` preconditioner's frame field is renewed."""
 AUTO_REFINE_ITERATIONS = 20
 """In ``"auto"`` mode, CG iterations preconditioned by an earlier LU allowed before
 a new factorization."""
-"""Preconditioned residual at which the preconditioner's frame field is renewed."""
 NESTED_DISSECTION_MIN_NODES = 30_000
 """From this many nodes the frame matrix is factored in nested-dissection order
 (measured at 25,000 nodes: on a par with minimum degree; at 50,000: twice as fast)."""
-
-
+MULTILEVEL_MIN_NODES = 10_000
+"""From this many nodes ``"auto"`` solves the frames by multigrid instead of a sparse LU.
+Measured on the water-bomb sheets of ``benchmarks/softfold.py``: the first fold costs
+the same at 5,800 nodes (150 ms), multigrid is 17% faster at 11,000 and 33% at 21,500;
+a re-solve preconditioned by the first fold's LU is 10% faster at 11,000, as fast at
+21,500."""
+MULTILEVEL_TOLERANCE = 2e-9
+"""The multigrid solve stops when every node's estimated error is below this times
+(a lower bound of) the smallest singular value of its frame, about the error of the
+projected rotation. Measured against the direct solve on the maps of
+``benchmarks/softfold.py`` at 30,000 nodes: estimates short of the error by up to
+2.3 times, projected rotations within 1.9 times this (5.7e-10 to 3.8e-9)."""
+MULTILEVEL_MAX_ITERATIONS = 200
+TREE_EXACT_TOLERANCE = 1e-11
+"""The breadth-first frames are taken as the solution when every pair's equation
+holds to this (a developable field; rounding along the tree is about 1e-15 a step)."""
+CYCLE_SAMPLE = 256
+"""Triangles whose rotation cycles are checked before the breadth-first frames are
+composed (one that does not close rules them out)."""
+BATCH = 4096
+"""Pairs or nodes per batch in the elementwise stages (local folds, matching
+rotations, polar factors): a batch's temporaries stay in cache (measured at
+234,000 pairs: 1.3 s in one batch, 0.62 s in batches of 4,096)."""
 
 
 def _splu(matrix: sp.spmatrix):
@@ -116,9 +140,8 @@ class FoldingGraph:
     def frame_laplacian(self) -> tuple[NDArray[np.int64], object]:
         """Free nodes (all but the anchor) and the SuperLU of their weighted graph Laplacian."""
         n = self.num_nodes
-        lap = _laplacian(self.pairs, self.pair_weights, n)
         free = np.flatnonzero(np.arange(n) != self.anchor)
-        return free, _splu(lap[free][:, free])
+        return free, _splu(_reduced_laplacian(self.pairs, self.pair_weights, n, self.anchor))
 
     @cached_property
     def frame_order(self) -> NDArray[np.int64]:
@@ -142,6 +165,50 @@ class FoldingGraph:
     @cached_property
     def frame_structure(self) -> "_FrameStructure":
         return _FrameStructure.build(self)
+
+    @cached_property
+    def node_points(self) -> NDArray[np.float64]:
+        """(N, 2) flat position of each node (its vertex's)."""
+        return readonly(self.mesh.points[self.node_vertex])
+
+    @cached_property
+    def pair_wedges(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Each pair's wedge: corners (P, 6, 2) of its one or two shared triangles and their
+        areas (P, 2), 0 where absent."""
+        tris = self.pair_triangles
+        corners = self.mesh.triangles[np.maximum(tris, 0)]
+        points = self.mesh.points[corners].reshape(len(tris), 6, 2)
+        return readonly(points), readonly(self.mesh.triangles_area[np.maximum(tris, 0)] * (tris >= 0))
+
+    @cached_property
+    def multilevel_structure(self) -> multilevel.MultilevelStructure:
+        """Aggregates of the node graph, level by level, for the multigrid frame solve (the anchor alone)."""
+        return multilevel.MultilevelStructure.build(
+            self.pairs, self.pair_weights, self.num_nodes, [self.anchor]
+        )
+
+    @cached_property
+    def node_weights(self) -> NDArray[np.float64]:
+        """(N,) sum of the weights of each node's pairs: the frame matrix's diagonal."""
+        a, b, w, n = self.pairs[:, 0], self.pairs[:, 1], self.pair_weights, self.num_nodes
+        return readonly(np.bincount(a, w, minlength=n) + np.bincount(b, w, minlength=n))
+
+    def uses_multilevel(self, frame_solver: FrameSolver) -> bool:
+        """Whether ``frame_solver`` solves this graph's frames by multigrid (``"auto"``: by size)."""
+        by_size = frame_solver == "auto" and self.num_nodes >= MULTILEVEL_MIN_NODES
+        return frame_solver == "multilevel" or by_size
+
+    def prepare(self, frame_solver: FrameSolver = "auto") -> None:
+        """Compute now what every fold with ``frame_solver`` reuses (the position factor, and the
+        frame solver's orderings, factors or aggregates), so that folds only solve."""
+        _check_solver(frame_solver)
+        self.position_system
+        self.bfs_levels
+        if self.uses_multilevel(frame_solver):
+            self.multilevel_structure.prepare()
+        else:
+            self.frame_laplacian
+            self.frame_structure.ordered_structure(self.frame_order)
 
     @cached_property
     def position_system(self) -> "_PositionSystem":
@@ -213,6 +280,19 @@ def nested_dissection(adjacency: sp.csr_matrix, points: NDArray[np.float64], lea
 
     dissect(np.arange(adjacency.shape[0]))
     return np.concatenate(parts)
+
+
+def _reduced_laplacian(pairs: NDArray, weights: NDArray, n: int, fixed: int) -> sp.csc_matrix:
+    """The weighted graph Laplacian without the row and column of node ``fixed``: (n - 1) x (n - 1), CSC."""
+    a, b = pairs[:, 0], pairs[:, 1]
+    deg = np.bincount(a, weights, minlength=n) + np.bincount(b, weights, minlength=n)
+    keep = np.arange(n) != fixed
+    index = np.cumsum(keep) - 1
+    inner = (a != fixed) & (b != fixed)
+    ia, ib, w = index[a[inner]], index[b[inner]], weights[inner]
+    diag = np.arange(n - 1)
+    values, rows, cols = np.r_[deg[keep], -w, -w], np.r_[diag, ia, ib], np.r_[diag, ib, ia]
+    return sp.csc_matrix((values, (rows, cols)), shape=(n - 1, n - 1))
 
 
 def _laplacian(pairs: NDArray, weights: NDArray, n: int) -> sp.csr_matrix:
@@ -335,11 +415,24 @@ class _PositionSystem:
     fixed_values: NDArray[np.float64]  # (F, 3)
     coupling: sp.csr_matrix  # L[free, fixed]
     factor: object
+    scale: float = 1.0  # the factor is of L[free, free] / scale
 
     @classmethod
     def build(cls, graph: FoldingGraph) -> "_PositionSystem":
         mesh = graph.mesh
         n = graph.num_nodes
+        if not len(mesh.stitch_pairs) and not len(mesh.pin_vertices):
+            # one unknown per node, the anchor fixed: the matrix is twice the frame Laplacian (factored)
+            free, lu = graph.frame_laplacian
+            a, b, w = graph.pairs[:, 0], graph.pairs[:, 1], graph.pair_weights
+            at_anchor = (a == graph.anchor) | (b == graph.anchor)
+            other = np.where(a[at_anchor] == graph.anchor, b[at_anchor], a[at_anchor])
+            index = np.cumsum(np.arange(n) != graph.anchor) - 1
+            coupling = sp.csr_matrix(
+                (-2.0 * w[at_anchor], (index[other], np.zeros(len(other), dtype=np.int64))), shape=(n - 1, 1)
+            )
+            values = np.r_[mesh.points[graph.node_vertex[graph.anchor]], 0.0][None, :]
+            return cls(np.arange(n), free, np.array([graph.anchor]), values, coupling, lu, 0.5)
         # stitched vertices share one unknown: union of their (first) nodes
         links = mesh.stitch_pairs
         if len(links):
@@ -383,7 +476,8 @@ class _PositionSystem:
             rhs_cls[:, k] = np.bincount(self.node_class, rhs[:, k], minlength=n_cls)
         y = np.zeros((n_cls, 3))
         y[self.fixed] = self.fixed_values
-        y[self.free] = self.factor.solve(rhs_cls[self.free] - self.coupling @ self.fixed_values)
+        rhs_free = np.ascontiguousarray(rhs_cls[self.free] - self.coupling @ self.fixed_values)
+        y[self.free] = self.scale * self.factor.solve(rhs_free)
         return y[self.node_class]
 
 
@@ -439,26 +533,46 @@ def pair_rotations_between(
     """``Q_ab`` (K, 3, 3) of the pairs ``idx`` (K,) for given folds (K,) at their two nodes (radians).
 
     ``idx`` may repeat a pair, with different folds (several fields at once).
+    Computed :data:`BATCH` pairs at a time.
     """
-    a, b = graph.pairs[idx, 0], graph.pairs[idx, 1]
-    tris = graph.pair_triangles[idx]  # (K, 2)
-    present = tris >= 0
-    corners = graph.mesh.triangles[np.maximum(tris, 0)]  # (K, 2, 3)
-    pts = graph.mesh.points[corners].reshape(len(idx), 6, 2)
-    area = graph.mesh.triangles_area[np.maximum(tris, 0)] * present
-    centres = graph.mesh.points[graph.node_vertex]
-    xa = fold_points(pts, centres[a][:, None, :], alpha_a[:, None], theta_a[:, None])
-    xb = fold_points(pts, centres[b][:, None, :], alpha_b[:, None], theta_b[:, None])
+    out = np.empty((len(idx), 3, 3))
+    for start in range(0, len(idx), BATCH):
+        sl = slice(start, start + BATCH)
+        out[sl] = _pair_rotations_batch(graph, idx[sl], alpha_a[sl], theta_a[sl], alpha_b[sl], theta_b[sl])
+    return out
+
+
+def _pair_rotations_batch(
+    graph: FoldingGraph, idx: NDArray, alpha_a: NDArray, theta_a: NDArray, alpha_b: NDArray, theta_b: NDArray
+) -> NDArray[np.float64]:
+    points, area = graph.pair_wedges
+    pts, area = points[idx], area[idx]  # (K, 6, 2), (K, 2)
+    centre_a = graph.node_points[graph.pairs[idx, 0]][:, None, :]
+    centre_b = graph.node_points[graph.pairs[idx, 1]][:, None, :]
+    xa = fold_points(pts, centre_a, alpha_a[:, None], theta_a[:, None])
+    xb = fold_points(pts, centre_b, alpha_b[:, None], theta_b[:, None])
     w = np.repeat(area / 3.0, 3, axis=1)
     na, nb = _normals(xa.reshape(-1, 2, 3, 3)), _normals(xb.reshape(-1, 2, 3, 3))
     return matching_rotations(xa, xb, w, na, nb, area**2)
 
 
+def batched_nearest_rotations(m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`~fabkit.softfold.rotations.nearest_rotations` of (B, 3, 3), :data:`BATCH` at a time."""
+    out = np.empty_like(m)
+    for start in range(0, len(m), BATCH):
+        out[start : start + BATCH] = nearest_rotations(m[start : start + BATCH])
+    return out
+
+
 def _normals(tri: NDArray) -> NDArray:
     """Unit normals (..., 3) of triangles (..., 3, 3)."""
-    n = np.cross(tri[..., 1, :] - tri[..., 0, :], tri[..., 2, :] - tri[..., 0, :])
-    length = np.linalg.norm(n, axis=-1, keepdims=True)
-    return n / np.maximum(length, 1e-300)
+    u = tri[..., 1, :] - tri[..., 0, :]
+    v = tri[..., 2, :] - tri[..., 0, :]
+    n = np.empty(u.shape)
+    n[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    n[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    n[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return n / np.maximum(np.sqrt(np.einsum("...i,...i->...", n, n)), 1e-300)[..., None]
 
 
 def _propagated_frames(graph: FoldingGraph, Q: NDArray) -> NDArray[np.float64]:
@@ -503,32 +617,35 @@ class _FrameStructure:
     def build(cls, graph: "FoldingGraph") -> "_FrameStructure":
         n = graph.num_nodes
         a, b = graph.pairs[:, 0], graph.pairs[:, 1]
-        i3 = np.arange(3)
-        ii, jj = np.meshgrid(i3, i3, indexing="ij")
-        nodes = np.arange(n)
-        rows = np.concatenate([
-            (3 * nodes[:, None, None] + ii).ravel(),
-            (3 * a[:, None, None] + ii).ravel(),
-            (3 * b[:, None, None] + ii).ravel(),
-        ])
-        cols = np.concatenate([
-            (3 * nodes[:, None, None] + jj).ravel(),
-            (3 * b[:, None, None] + jj).ravel(),
-            (3 * a[:, None, None] + jj).ravel(),
-        ])
-        order = np.argsort(rows * (3 * n) + cols)  # no duplicate (row, col): same as lexsort, faster
-        r_sorted, c_sorted = rows[order], cols[order]
-        indptr = np.zeros(3 * n + 1, dtype=np.int64)
-        np.cumsum(np.bincount(r_sorted, minlength=3 * n), out=indptr[1:])
+        # the scalar pattern (diagonal, (a, b), (b, a)) in CSR order; each scalar entry is a 3 x 3 block
+        s_rows, s_cols = np.r_[np.arange(n), a, b], np.r_[np.arange(n), b, a]
+        s_position = np.empty(len(s_rows), dtype=np.int64)
+        s_position[np.argsort(s_rows * n + s_cols)] = np.arange(len(s_rows))
+        s_indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(s_rows, minlength=n), out=s_indptr[1:])
+        degree = np.diff(s_indptr)
+        # block entry (r, c) of the scalar entry at CSR index q in row i: 9 p_i + 3 r deg_i + 3 (q - p_i) + c
+        r, c = np.divmod(np.arange(9), 3)
+        start = 9 * s_indptr[s_rows]
+        within = 3 * (s_position - s_indptr[s_rows])[:, None]
+        position = (start[:, None] + 3 * r * degree[s_rows][:, None] + within + c).ravel()
+        order = np.empty(len(position), dtype=np.int64)
+        order[position] = np.arange(len(position))  # raw (block-major) entries into CSR order
+        indptr = np.empty(3 * n + 1, dtype=np.int64)
+        indptr[:-1] = (9 * s_indptr[:-1, None] + 3 * np.arange(3) * degree[:, None]).ravel()
+        indptr[-1] = 9 * len(s_rows)
+        rows_raw = (3 * s_rows[:, None] + r).ravel()
+        cols_raw = (3 * s_cols[:, None] + c).ravel()
+        r_sorted, c_sorted = rows_raw[order], cols_raw[order]
         diagonal = np.bincount(a, graph.pair_weights, minlength=n) + np.bincount(b, graph.pair_weights, minlength=n)
-        fixed = 3 * graph.anchor + i3
-        reduced = np.full(3 * n, -1, dtype=np.int64)
-        free = np.setdiff1d(np.arange(3 * n), fixed)
-        reduced[free] = np.arange(len(free))
-        rr, rc = reduced[r_sorted], reduced[c_sorted]
+        # free unknowns: all but the anchor's three, numbered in order (-1 for the anchor's)
+        lo = 3 * graph.anchor
+        rr = np.where(r_sorted < lo, r_sorted, np.where(r_sorted < lo + 3, -1, r_sorted - 3))
+        rc = np.where(c_sorted < lo, c_sorted, np.where(c_sorted < lo + 3, -1, c_sorted - 3))
+        m = 3 * n - 3
         ff = (rr >= 0) & (rc >= 0)
-        ff_indptr = np.zeros(len(free) + 1, dtype=np.int64)
-        np.cumsum(np.bincount(rr[ff], minlength=len(free)), out=ff_indptr[1:])
+        ff_indptr = np.zeros(m + 1, dtype=np.int64)
+        np.cumsum(np.bincount(rr[ff], minlength=m), out=ff_indptr[1:])
         fa = (rr >= 0) & (rc < 0)
         return cls(
             n, order, indptr, c_sorted, diagonal, np.flatnonzero(ff), ff_indptr, rc[ff],
@@ -557,17 +674,38 @@ class _FrameStructure:
         if self.ordered is not None:
             return self.ordered
         m = len(self.ff_indptr) - 1
-        rows = np.repeat(np.arange(m), np.diff(self.ff_indptr))
-        cols = self.ff_indices
         node_inverse = np.argsort(node_order)
         inverse = (3 * node_inverse[:, None] + np.arange(3)).ravel()
-        position = np.empty(m, dtype=np.int64)
-        position[inverse] = np.arange(m)
-        pr, pc = position[rows], position[cols]
-        srt = np.argsort(pc * m + pr)  # CSC of the permuted matrix (no duplicates)
-        indptr = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(np.bincount(pc, minlength=m), out=indptr[1:])
-        result = (inverse, self.ff_entries[srt], indptr, pr[srt])
+        # the scalar pattern of the free nodes: every ninth entry of H_ff is a block's (0, 0)
+        row_of = np.repeat(np.arange(m), np.diff(self.ff_indptr))
+        first = np.flatnonzero((row_of % 3 == 0) & (self.ff_indices % 3 == 0))
+        node_row = row_of[first] // 3
+        node_col = self.ff_indices[first] // 3
+        pr, pc = node_order[node_row], node_order[node_col]
+        k = len(node_order)
+        srt = np.argsort(pc * k + pr)  # the scalar CSC of the permuted pattern
+        col_ptr = np.zeros(k + 1, dtype=np.int64)
+        np.cumsum(np.bincount(pc, minlength=k), out=col_ptr[1:])
+        degree = np.diff(col_ptr)
+        # block entry (r, c) of scalar entry q of column J: 9 p_J + 3 c deg_J + 3 (q - p_J) + r; rows 3 I + r
+        r, c = np.divmod(np.arange(9), 3)
+        J, I, q = pc[srt], pr[srt], np.arange(len(srt))
+        within = 3 * (q - col_ptr[J])[:, None]
+        position = (9 * col_ptr[J][:, None] + 3 * c * degree[J][:, None] + within + r).ravel()
+        # the CSR entries of block (r, c): the (0, 0) entry's row, shifted by r rows and c columns
+        row_start = self.ff_indptr[:-1]
+        e0 = first[srt]  # index into ff of the block's (0, 0) entry
+        row0 = 3 * node_row[srt]
+        offset = e0 - row_start[row0]
+        ff_index = (row_start[row0[:, None] + r] + offset[:, None] + c).ravel()
+        entries = np.empty(len(position), dtype=np.int64)
+        entries[position] = self.ff_entries[ff_index]
+        rows_out = np.empty(len(position), dtype=np.int64)
+        rows_out[position] = (3 * I[:, None] + r).ravel()
+        indptr = np.empty(m + 1, dtype=np.int64)
+        indptr[:-1] = (9 * col_ptr[:-1, None] + 3 * np.arange(3) * degree[:, None]).ravel()
+        indptr[-1] = len(position)
+        result = (inverse, entries, indptr, rows_out)
         object.__setattr__(self, "ordered", result)
         return result
 
@@ -665,10 +803,9 @@ def _frames_from(graph: FoldingGraph, y: NDArray, inverse: NDArray) -> NDArray:
     X = np.zeros((3 * n, 3))
     fixed = 3 * graph.anchor + np.arange(3)
     X[fixed] = np.eye(3)
-    free = np.setdiff1d(np.arange(3 * n), fixed)
     x = np.empty_like(y)
     x[inverse] = y
-    X[free] = x
+    X[_free_unknowns(graph)] = x
     return np.transpose(X.reshape(n, 3, 3), (0, 2, 1))
 
 
@@ -676,8 +813,12 @@ def _unknowns_of(graph: FoldingGraph, frames: NDArray, inverse: NDArray) -> NDAr
     """The permuted free unknowns (m, 3) of frames (N, 3, 3): the inverse of :func:`_frames_from`."""
     n = graph.num_nodes
     X = np.transpose(frames, (0, 2, 1)).reshape(3 * n, 3)
-    free = np.setdiff1d(np.arange(3 * n), 3 * graph.anchor + np.arange(3))
-    return X[free][inverse]
+    return X[_free_unknowns(graph)][inverse]
+
+
+def _free_unknowns(graph: FoldingGraph) -> NDArray[np.int64]:
+    """Indices (3N - 3,) of the frame unknowns other than the anchor's three."""
+    return np.delete(np.arange(3 * graph.num_nodes), 3 * graph.anchor + np.arange(3))
 
 
 def _solve_frames_direct(graph: FoldingGraph, Q: NDArray) -> tuple[NDArray, object]:
@@ -719,6 +860,92 @@ def _solve_frames_refined(
     return None, max_iterations
 
 
+def _frame_blocks(graph: FoldingGraph, Q: NDArray) -> tuple[NDArray, NDArray]:
+    """Off-diagonal blocks ``-w Q`` (P, 3, 3) of the frame matrix with the anchor decoupled, and
+    the right-hand sides (3N, 3) of frames stacked as ``C^T`` blocks, anchor block ``d I``.
+
+    Decoupling the anchor (its pairs' blocks zero, their ``C_anchor = I`` terms
+    moved to the right-hand side) keeps the matrix symmetric and leaves the
+    anchor's row ``d C^T = d I``: the solution holds it exactly.
+    """
+    a, b = graph.pairs[:, 0], graph.pairs[:, 1]
+    w = graph.pair_weights
+    off = -w[:, None, None] * Q
+    rhs = np.zeros((graph.num_nodes, 3, 3))
+    at = np.flatnonzero((a == graph.anchor) | (b == graph.anchor))
+    first = a[at] == graph.anchor  # pair (anchor, b): row b gets -H_b,anchor = w Q^T
+    rhs[np.where(first, b[at], a[at])] = w[at, None, None] * np.where(
+        first[:, None, None], np.transpose(Q[at], (0, 2, 1)), Q[at]
+    )
+    rhs[graph.anchor] = graph.node_weights[graph.anchor] * np.eye(3)
+    off[at] = 0.0
+    return off, rhs.reshape(-1, 3)
+
+
+def _solve_frames_multilevel(
+    graph: FoldingGraph, Q: NDArray, initial: NDArray | None = None
+) -> tuple[NDArray | None, int]:
+    """Frames by multigrid-preconditioned conjugate gradients (:mod:`fabkit.softfold.multilevel`).
+
+    Starts from ``initial`` frames (a re-solve) or from zero frames (the
+    least-squares frames shrink away from the anchor where the field is
+    curved: zero is closer than any rotation). Returns ``(None, n)`` if not
+    converged in :data:`MULTILEVEL_MAX_ITERATIONS`.
+    """
+    off, rhs = _frame_blocks(graph, Q)
+    hierarchy = multilevel.Hierarchy.build(graph.multilevel_structure, graph.node_weights, off, rotations=Q)
+    if initial is None:
+        x0 = np.zeros_like(rhs)
+    else:
+        x0 = np.ascontiguousarray(np.transpose(initial, (0, 2, 1))).reshape(-1, 3)
+    x0[3 * graph.anchor : 3 * graph.anchor + 3] = np.eye(3)
+    with single_threaded_blas():  # dot products of a few 100,000 entries: waking a second thread costs more
+        x, iterations = multilevel.solve(hierarchy, rhs, x0, MULTILEVEL_TOLERANCE, MULTILEVEL_MAX_ITERATIONS)
+    if x is None:
+        return None, iterations
+    return np.transpose(x.reshape(-1, 3, 3), (0, 2, 1)), iterations
+
+
+def _tree_frames_if_exact(graph: FoldingGraph, Q: NDArray) -> NDArray | None:
+    """The breadth-first tree's frames if they solve every pair's equation (a developable field), else None.
+
+    A field is developable only if the rotations close around every cycle,
+    so a sample of triangles' cycles rejects most curved fields before the
+    whole tree is composed.
+    """
+    if not _sampled_cycles_close(graph, Q):
+        return None
+    frames = _propagated_frames(graph, Q)
+    a, b = graph.pairs[:, 0], graph.pairs[:, 1]
+    for start in range(0, len(a), BATCH):
+        sl = slice(start, start + BATCH)
+        if np.abs(frames[b[sl]] - frames[a[sl]] @ Q[sl]).max(initial=0.0) > TREE_EXACT_TOLERANCE:
+            return None
+    return frames
+
+
+def _sampled_cycles_close(graph: FoldingGraph, Q: NDArray) -> bool:
+    """Whether ``Q_uv Q_vw Q_wu = I`` around up to :data:`CYCLE_SAMPLE` triangles of whole-vertex nodes."""
+    mesh = graph.mesh
+    tri = mesh.triangles
+    regular = graph.node_own_hint == -2
+    whole = np.flatnonzero(regular[tri].all(axis=1))
+    if len(whole) == 0:
+        return True
+    pick = whole[np.linspace(0, len(whole) - 1, min(CYCLE_SAMPLE, len(whole))).astype(np.int64)]
+    u, v, w = tri[pick, 0], tri[pick, 1], tri[pick, 2]
+    n = graph.num_nodes
+    keys = graph.pairs[:, 0] * n + graph.pairs[:, 1]
+
+    def rotation(x: NDArray, y: NDArray) -> NDArray:  # Q_xy with C_y = C_x Q_xy
+        p = np.searchsorted(keys, np.minimum(x, y) * n + np.maximum(x, y))
+        q = Q[p]
+        return np.where((x < y)[:, None, None], q, np.transpose(q, (0, 2, 1)))
+
+    loop = rotation(u, v) @ rotation(v, w) @ rotation(w, u)
+    return bool(np.abs(loop - np.eye(3)).max() <= TREE_EXACT_TOLERANCE)
+
+
 @dataclass(frozen=True, eq=False)
 class FrameSolution:
     """Least-squares frames and how they were found.
@@ -728,7 +955,8 @@ class FrameSolution:
         iterations: conjugate-gradient iterations.
         method: ``"tree"`` (the breadth-first frames were exact: a developable
             field), ``"cg"``, ``"refined"`` (CG preconditioned by an earlier
-            LU) or ``"direct"`` (a new LU).
+            LU), ``"multilevel"`` (CG preconditioned by multigrid) or
+            ``"direct"`` (a new LU).
         factor: the LU of the frame matrix when one was made or used, to
             precondition the next solve.
     """
@@ -737,6 +965,12 @@ class FrameSolution:
     iterations: int
     method: str
     factor: object | None
+
+
+def _check_solver(frame_solver: str) -> None:
+    if frame_solver not in FRAME_SOLVERS:
+        known = ", ".join(map(repr, FRAME_SOLVERS))
+        raise InputError(f"frame_solver must be one of {known}, not {frame_solver!r}")
 
 
 def solve_frames(
@@ -751,12 +985,18 @@ def solve_frames(
 
     ``"direct"`` factors the normal matrix (the mesh's fixed order, new
     numbers); ``"pcg"`` runs CG preconditioned by the graph Laplacian in the
-    tree's (or ``initial``) frame field; ``"auto"`` (default) takes the tree
-    frames when they are exact (a developable field), else, when an earlier
-    ``factor`` and ``initial`` frames are given (a re-solve after a change of
-    magnitudes), CG preconditioned by that factor for up to
-    :data:`AUTO_REFINE_ITERATIONS` iterations, else a new factorization.
+    tree's (or ``initial``) frame field; ``"multilevel"`` runs CG
+    preconditioned by aggregation multigrid from ``initial`` frames if given
+    (a new LU should it not converge, which has not been seen). ``"auto"``
+    (default) takes the tree frames when they are exact (a developable
+    field); else, from :data:`MULTILEVEL_MIN_NODES` nodes, ``"multilevel"``;
+    below, when an earlier LU ``factor`` and ``initial`` frames are given (a
+    re-solve after a change of magnitudes), CG preconditioned by that factor
+    for up to :data:`AUTO_REFINE_ITERATIONS` iterations, else a new
+    factorization.
     """
+    _check_solver(frame_solver)
+    graph.bfs_levels  # a sheet in pieces is refused here, whatever the solver
     if frame_solver == "direct":
         frames, lu = _solve_frames_direct(graph, Q)
         return FrameSolution(frames, 0, "direct", lu)
@@ -765,12 +1005,15 @@ def solve_frames(
         if frames is None:
             raise RuntimeError(f"frame solve did not converge in {iterations} conjugate-gradient iterations")
         return FrameSolution(frames, iterations, "cg", None)
-    if frame_solver != "auto":
-        raise ValueError(f"frame_solver must be 'auto', 'pcg' or 'direct', not {frame_solver!r}")
-    frames, _ = _solve_frames_pcg(graph, Q, None, max_iterations=0)
-    if frames is not None:
-        return FrameSolution(frames, 0, "tree", factor)
-    if factor is not None and initial is not None:
+    if frame_solver == "auto":
+        frames = _tree_frames_if_exact(graph, Q)
+        if frames is not None:
+            return FrameSolution(frames, 0, "tree", factor)
+    if graph.uses_multilevel(frame_solver):
+        frames, iterations = _solve_frames_multilevel(graph, Q, initial)
+        if frames is not None:
+            return FrameSolution(frames, iterations, "multilevel", None)
+    elif factor is not None and initial is not None:
         frames, iterations = _solve_frames_refined(graph, Q, factor, initial, AUTO_REFINE_ITERATIONS)
         if frames is not None:
             return FrameSolution(frames, iterations, "refined", factor)
@@ -796,15 +1039,20 @@ def fold_globally(
     solution = solve_frames(graph, Q, frame_solver=frame_solver, initial=initial_frames, factor=factor)
     frames, iterations, method = solution.frames, solution.iterations, solution.method
     raw = frames
-    frames = nearest_rotations(frames)
+    frames = batched_nearest_rotations(frames)
     a, b = graph.pairs[:, 0], graph.pairs[:, 1]
-    centres = graph.mesh.points[graph.node_vertex]
-    flat_a = np.column_stack([centres[a], np.zeros(len(a))])
-    flat_b = np.column_stack([centres[b], np.zeros(len(b))])
-    c_ab = fold_points(centres[b], centres[a], alpha[a], theta[a]) - flat_a  # b seen from a
-    c_ba = fold_points(centres[a], centres[b], alpha[b], theta[b]) - flat_b  # a seen from b
-    d_ab = np.einsum("pij,pj->pi", frames[a], c_ab)
-    d_ba = np.einsum("pij,pj->pi", frames[b], c_ba)
+    centres = graph.node_points
+    d_ab = np.empty((len(a), 3))
+    d_ba = np.empty((len(a), 3))
+    for start in range(0, len(a), BATCH):
+        sl = slice(start, start + BATCH)
+        pa, pb = a[sl], b[sl]
+        flat_a = np.column_stack([centres[pa], np.zeros(len(pa))])
+        flat_b = np.column_stack([centres[pb], np.zeros(len(pb))])
+        c_ab = fold_points(centres[pb], centres[pa], alpha[pa], theta[pa]) - flat_a  # b seen from a
+        c_ba = fold_points(centres[pa], centres[pb], alpha[pb], theta[pb]) - flat_b  # a seen from b
+        d_ab[sl] = np.einsum("pij,pj->pi", frames[pa], c_ab)
+        d_ba[sl] = np.einsum("pij,pj->pi", frames[pb], c_ba)
     nodes = graph.position_system.solve(graph.pairs, graph.pair_weights, d_ab, d_ba, graph.num_nodes)
     V = graph.mesh.num_vertices
     count = np.bincount(graph.node_vertex, minlength=V).astype(np.float64)

@@ -65,7 +65,8 @@ class SoftFoldResult:
         stats: counts (``vertices``, ``faces``, ``constraint_vertices``,
             ``nodes``, ``split_vertices``, ``cg_iterations``) and
             ``frame_method`` (0 tree frames exact, 1 CG, 2 CG preconditioned
-            by the previous factorization, 3 new factorization).
+            by the previous factorization, 3 new factorization, 4 CG
+            preconditioned by multigrid).
     """
 
     state: FoldedState
@@ -139,9 +140,11 @@ class SoftFolder:
             ``"curvature"`` (default) so that the bending integrates to the
             magnitude (see :func:`fabkit.softfold.field.calibrate_supports`),
             or ``"paper"``, the sum of the sharp hint's half-angles.
-        frame_solver: ``"auto"`` (default: a sparse LU for the first fold,
-            then conjugate gradients preconditioned by it for new
-            magnitudes), ``"pcg"`` or ``"direct"``; see
+        frame_solver: ``"auto"`` (default: the tree frames when exact; below
+            10,000 nodes a sparse LU for the first fold, then conjugate
+            gradients preconditioned by it for new magnitudes; from there
+            multigrid-preconditioned CG, warm-started), ``"multilevel"``,
+            ``"pcg"`` or ``"direct"``; see
             :func:`fabkit.softfold.globalfold.solve_frames`.
 
     ``fold()`` may be called any number of times with new magnitudes or
@@ -170,9 +173,7 @@ class SoftFolder:
         self.mesh: SheetMesh = mesh_fold_map(fold_map)
         self.geometry = MeshGeometry(self.mesh)
         self.graph: FoldingGraph = build_graph(self.mesh)
-        self.graph.position_system  # factor once
-        self.graph.frame_laplacian
-        self.graph.frame_structure.ordered_structure(self.graph.frame_order)
+        self.graph.prepare(frame_solver)  # factors, orders, aggregates: once
         self._last: GlobalFold | None = None  # frames and factor of the last fold, for re-solves
         self._supports: dict[tuple[int, float], HintSupport] = {}
         self._plans: dict[tuple[float, ...], FieldPlan] = {}
@@ -272,7 +273,7 @@ class SoftFolder:
             "split_vertices": int(len(self.graph.split_vertices)),
             "cg_iterations": int(glob.cg_iterations),
         }
-        methods = {"tree": 0, "cg": 1, "refined": 2, "direct": 3}
+        methods = {"tree": 0, "cg": 1, "refined": 2, "direct": 3, "multilevel": 4}
         stats["frame_method"] = methods.get(glob.frame_method, -1)
         return SoftFoldResult(state, used, alpha[:V], theta[:V], measure(positions), before, timings, stats)
 
