@@ -58,7 +58,8 @@ FRAME_SOLVERS = ("auto", "pcg", "direct", "multilevel")
 
 CG_TOLERANCE = 1e-9
 """Conjugate gradients stop when the preconditioned residual (about the error
-of the frames) is below this everywhere."""
+of the frames) is below this share of every node's frame scale (see
+:func:`_small_against_frames`)."""
 CG_MAX_ITERATIONS = 500
 CG_RESTART = 1e-3
 """Preconditioned residual at which the ``"pcg"`` preconditioner's frame field is renewed."""
@@ -714,6 +715,19 @@ class _FrameStructure:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(m, m))
 
 
+def _small_against_frames(error: NDArray, frames: NDArray, tolerance: float) -> bool:
+    """True if each node's block of ``error`` is below ``tolerance`` times its frame's scale.
+
+    Both hold one 3x3 block per node (``(n, 3, 3)``, or ``(3n, 3)`` stacked).
+    Least-squares frames shrink far from the anchor on curved fields, and the
+    projection to a rotation amplifies an error by the block's smallest
+    singular value (:func:`fabkit.softfold.multilevel.node_scale`), so an
+    absolute test would not bound the projected frames.
+    """
+    blocks = np.abs(error).reshape(-1, 9).max(axis=1)
+    return bool((blocks <= tolerance * multilevel.node_scale(frames.reshape(-1, 3))).all())
+
+
 def _solve_frames_pcg(
     graph: FoldingGraph, Q: NDArray, initial: NDArray | None = None, max_iterations: int = CG_MAX_ITERATIONS
 ) -> tuple[NDArray | None, int]:
@@ -760,7 +774,7 @@ def _solve_frames_pcg(
         precondition = make_preconditioner(frames)
         R = -apply(X)
         Z = precondition(R)
-        if np.abs(Z).max() < tolerance:
+        if _small_against_frames(Z, X, tolerance):
             continue
         Pd = Z.copy()
         rz = np.einsum("nij,nij->j", R, Z)  # one CG per column (3 independent right-hand sides)
@@ -771,7 +785,7 @@ def _solve_frames_pcg(
             X += step[None, None, :] * Pd
             R -= step[None, None, :] * HP
             Z = precondition(R)
-            if np.abs(Z).max() < tolerance:
+            if _small_against_frames(Z, X, tolerance):
                 converged = True
                 break
             rz_new = np.einsum("nij,nij->j", R, Z)
@@ -842,7 +856,7 @@ def _solve_frames_refined(
     x = _unknowns_of(graph, initial, inverse)
     r = rhs - H @ x
     z = factor.solve(r)
-    if np.abs(z).max() < CG_TOLERANCE:
+    if _small_against_frames(z, x, CG_TOLERANCE):
         return _frames_from(graph, x, inverse), 0
     p = z.copy()
     rz = np.einsum("ij,ij->j", r, z)
@@ -852,7 +866,7 @@ def _solve_frames_refined(
         x += step * p
         r -= step * Hp
         z = factor.solve(r)
-        if np.abs(z).max() < CG_TOLERANCE:
+        if _small_against_frames(z, x, CG_TOLERANCE):
             return _frames_from(graph, x, inverse), it
         rz_new = np.einsum("ij,ij->j", r, z)
         p = z + (rz_new / np.maximum(rz, 1e-300)) * p
