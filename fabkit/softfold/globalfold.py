@@ -152,7 +152,7 @@ class FoldingGraph:
         below :data:`NESTED_DISSECTION_MIN_NODES` nodes, a geometric nested
         dissection (:func:`nested_dissection`) from there on. The 3x3 blocks
         of the frame matrix share the Laplacian's pattern; see
-        :meth:`_FrameStructure.ordered_structure`.
+        :class:`_FrameStructure`.
         """
         free, lap = self.frame_laplacian
         if len(free) < NESTED_DISSECTION_MIN_NODES:
@@ -165,7 +165,7 @@ class FoldingGraph:
 
     @cached_property
     def frame_structure(self) -> "_FrameStructure":
-        return _FrameStructure.build(self)
+        return _FrameStructure.build(self, self.frame_order)
 
     @cached_property
     def node_points(self) -> NDArray[np.float64]:
@@ -209,7 +209,7 @@ class FoldingGraph:
             self.multilevel_structure.prepare()
         else:
             self.frame_laplacian
-            self.frame_structure.ordered_structure(self.frame_order)
+            self.frame_structure
 
     @cached_property
     def position_system(self) -> "_PositionSystem":
@@ -591,128 +591,80 @@ def _propagated_frames(graph: FoldingGraph, Q: NDArray) -> NDArray[np.float64]:
 
 @dataclass(frozen=True, eq=False)
 class _FrameStructure:
-    """Sparsity of the frame normal matrix ``H`` (3N x 3N, 3x3 blocks), fixed per graph.
+    """Where the entries of the frame normal matrix ``H`` (3N x 3N, 3x3 blocks) go, fixed per graph.
 
-    Entries come from three sources, in this order: the diagonal blocks
-    (one per node, ``sum w I``), the blocks ``(a, b) = -w Q`` and ``(b, a) =
-    -w Q^T`` of every pair. ``order`` sorts them into CSR order (there are no
-    duplicates); ``ff`` selects the entries between free unknowns (all but
-    the anchor's three) for the direct solver, ``fa`` those coupling free
-    rows to the anchor.
+    Entries come from three sources, in this order (:meth:`values`): the
+    diagonal blocks (one per node, ``sum w I``), the blocks ``(a, b) = -w
+    Q`` and ``(b, a) = -w Q^T`` of every pair. ``rows``/``cols`` place them
+    in ``H``; ``ff`` selects those between free unknowns (all but the
+    anchor's three), which ``ff_rows``/``ff_cols`` place in ``H_ff`` in the
+    direct solver's fixed fill-reducing order; ``fa`` those coupling a free
+    row (``fa_rows``, in that order) to the anchor's column ``fa_cols``
+    (0..2). Matrices are assembled from these coordinates by scipy's
+    linear-time conversion, so nothing is sorted per mesh.
     """
 
     n: int
-    order: NDArray[np.int64]
-    indptr: NDArray[np.int64]
-    indices: NDArray[np.int64]
+    rows: NDArray[np.int64]
+    cols: NDArray[np.int64]
     diagonal: NDArray[np.float64]  # (N,) sum of weights per node
-    ff_entries: NDArray[np.int64]
-    ff_indptr: NDArray[np.int64]
-    ff_indices: NDArray[np.int64]
-    fa_entries: NDArray[np.int64]
+    ff: NDArray[np.int64]
+    ff_rows: NDArray[np.int64]
+    ff_cols: NDArray[np.int64]
+    fa: NDArray[np.int64]
     fa_rows: NDArray[np.int64]
     fa_cols: NDArray[np.int64]
-    ordered: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None = None
+    inverse: NDArray[np.int64]  # (3N - 3,) the free unknown at each position of the order
 
     @classmethod
-    def build(cls, graph: "FoldingGraph") -> "_FrameStructure":
+    def build(cls, graph: "FoldingGraph", node_order: NDArray[np.int64]) -> "_FrameStructure":
+        """``node_order`` (:attr:`FoldingGraph.frame_order`): each free node's position in the order."""
         n = graph.num_nodes
         a, b = graph.pairs[:, 0], graph.pairs[:, 1]
-        # the scalar pattern (diagonal, (a, b), (b, a)) in CSR order; each scalar entry is a 3 x 3 block
-        s_rows, s_cols = np.r_[np.arange(n), a, b], np.r_[np.arange(n), b, a]
-        s_position = np.empty(len(s_rows), dtype=np.int64)
-        s_position[np.argsort(s_rows * n + s_cols)] = np.arange(len(s_rows))
-        s_indptr = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(np.bincount(s_rows, minlength=n), out=s_indptr[1:])
-        degree = np.diff(s_indptr)
-        # block entry (r, c) of the scalar entry at CSR index q in row i: 9 p_i + 3 r deg_i + 3 (q - p_i) + c
+        block_rows, block_cols = np.r_[np.arange(n), a, b], np.r_[np.arange(n), b, a]
         r, c = np.divmod(np.arange(9), 3)
-        start = 9 * s_indptr[s_rows]
-        within = 3 * (s_position - s_indptr[s_rows])[:, None]
-        position = (start[:, None] + 3 * r * degree[s_rows][:, None] + within + c).ravel()
-        order = np.empty(len(position), dtype=np.int64)
-        order[position] = np.arange(len(position))  # raw (block-major) entries into CSR order
-        indptr = np.empty(3 * n + 1, dtype=np.int64)
-        indptr[:-1] = (9 * s_indptr[:-1, None] + 3 * np.arange(3) * degree[:, None]).ravel()
-        indptr[-1] = 9 * len(s_rows)
-        rows_raw = (3 * s_rows[:, None] + r).ravel()
-        cols_raw = (3 * s_cols[:, None] + c).ravel()
-        r_sorted, c_sorted = rows_raw[order], cols_raw[order]
+        rows = (3 * block_rows[:, None] + r).ravel()
+        cols = (3 * block_cols[:, None] + c).ravel()
+        position = np.full(n, -1, dtype=np.int64)  # of each node in the order; the anchor has none
+        position[np.arange(n) != graph.anchor] = node_order
+        pr, pc = position[block_rows], position[block_cols]
+        ff = np.flatnonzero(np.repeat((pr >= 0) & (pc >= 0), 9))
+        fa = np.flatnonzero(np.repeat((pr >= 0) & (pc < 0), 9))
+        ordered_rows = (3 * pr[:, None] + r).ravel()
+        ordered_cols = (3 * pc[:, None] + c).ravel()
+        node_inverse = np.argsort(node_order)
+        inverse = (3 * node_inverse[:, None] + np.arange(3)).ravel()
         diagonal = np.bincount(a, graph.pair_weights, minlength=n) + np.bincount(b, graph.pair_weights, minlength=n)
-        # free unknowns: all but the anchor's three, numbered in order (-1 for the anchor's)
-        lo = 3 * graph.anchor
-        rr = np.where(r_sorted < lo, r_sorted, np.where(r_sorted < lo + 3, -1, r_sorted - 3))
-        rc = np.where(c_sorted < lo, c_sorted, np.where(c_sorted < lo + 3, -1, c_sorted - 3))
-        m = 3 * n - 3
-        ff = (rr >= 0) & (rc >= 0)
-        ff_indptr = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(np.bincount(rr[ff], minlength=m), out=ff_indptr[1:])
-        fa = (rr >= 0) & (rc < 0)
         return cls(
-            n, order, indptr, c_sorted, diagonal, np.flatnonzero(ff), ff_indptr, rc[ff],
-            np.flatnonzero(fa), rr[fa], c_sorted[fa] - 3 * graph.anchor,
+            n, rows, cols, diagonal, ff, ordered_rows[ff], ordered_cols[ff],
+            fa, ordered_rows[fa], np.tile(c, len(block_rows))[fa], inverse,
         )
 
     def values(self, graph: "FoldingGraph", Q: NDArray) -> NDArray[np.float64]:
-        """Entries of ``H`` in CSR order for the pair rotations ``Q`` (P, 3, 3)."""
+        """Entries of ``H`` (in the order of ``rows``/``cols``) for the pair rotations ``Q`` (P, 3, 3)."""
         w = graph.pair_weights[:, None, None]
         diag = self.diagonal[:, None, None] * np.eye(3)[None]
-        raw = np.concatenate([diag.ravel(), (-w * Q).ravel(), (-w * np.transpose(Q, (0, 2, 1))).ravel()])
-        return raw[self.order]
-
-    def ordered_structure(self, node_order: NDArray[np.int64]) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """The permuted CSC structure of ``H_ff`` for a fill-reducing order of the free nodes.
-
-        ``node_order`` (:attr:`FoldingGraph.frame_order`) gives each free
-        node's position, e.g. SuperLU's column permutation ``perm_c`` of the
-        free nodes' graph Laplacian (its 3x3 blocks have the same pattern);
-        it is expanded here to the three unknowns of each node. Returns ``(inverse,
-        entries, indptr, indices)``: ``inverse[k]`` is the free unknown at
-        position ``k``, and the CSC structure of the permuted matrix with
-        ``entries`` indexing the CSR-ordered values. Computed once; every fold
-        then factors in this order.
-        """
-        if self.ordered is not None:
-            return self.ordered
-        m = len(self.ff_indptr) - 1
-        node_inverse = np.argsort(node_order)
-        inverse = (3 * node_inverse[:, None] + np.arange(3)).ravel()
-        # the scalar pattern of the free nodes: every ninth entry of H_ff is a block's (0, 0)
-        row_of = np.repeat(np.arange(m), np.diff(self.ff_indptr))
-        first = np.flatnonzero((row_of % 3 == 0) & (self.ff_indices % 3 == 0))
-        node_row = row_of[first] // 3
-        node_col = self.ff_indices[first] // 3
-        pr, pc = node_order[node_row], node_order[node_col]
-        k = len(node_order)
-        srt = np.argsort(pc * k + pr)  # the scalar CSC of the permuted pattern
-        col_ptr = np.zeros(k + 1, dtype=np.int64)
-        np.cumsum(np.bincount(pc, minlength=k), out=col_ptr[1:])
-        degree = np.diff(col_ptr)
-        # block entry (r, c) of scalar entry q of column J: 9 p_J + 3 c deg_J + 3 (q - p_J) + r; rows 3 I + r
-        r, c = np.divmod(np.arange(9), 3)
-        J, I, q = pc[srt], pr[srt], np.arange(len(srt))
-        within = 3 * (q - col_ptr[J])[:, None]
-        position = (9 * col_ptr[J][:, None] + 3 * c * degree[J][:, None] + within + r).ravel()
-        # the CSR entries of block (r, c): the (0, 0) entry's row, shifted by r rows and c columns
-        row_start = self.ff_indptr[:-1]
-        e0 = first[srt]  # index into ff of the block's (0, 0) entry
-        row0 = 3 * node_row[srt]
-        offset = e0 - row_start[row0]
-        ff_index = (row_start[row0[:, None] + r] + offset[:, None] + c).ravel()
-        entries = np.empty(len(position), dtype=np.int64)
-        entries[position] = self.ff_entries[ff_index]
-        rows_out = np.empty(len(position), dtype=np.int64)
-        rows_out[position] = (3 * I[:, None] + r).ravel()
-        indptr = np.empty(m + 1, dtype=np.int64)
-        indptr[:-1] = (9 * col_ptr[:-1, None] + 3 * np.arange(3) * degree[:, None]).ravel()
-        indptr[-1] = len(position)
-        result = (inverse, entries, indptr, rows_out)
-        object.__setattr__(self, "ordered", result)
-        return result
+        return np.concatenate([diag.ravel(), (-w * Q).ravel(), (-w * np.transpose(Q, (0, 2, 1))).ravel()])
 
     def matrix(self, data: NDArray) -> sp.csr_matrix:
+        """``H`` (3N x 3N) in the nodes' own order."""
         m = 3 * self.n
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(m, m))
+        return sp.csr_matrix((data, (self.rows, self.cols)), shape=(m, m))
+
+    def ordered_system(self, data: NDArray) -> tuple[sp.csc_matrix, NDArray[np.float64]]:
+        """``H_ff`` in the fill-reducing order (CSC) and its right-hand sides (3N - 3, 3).
+
+        The anchor's frame is the identity, so column ``j`` of the right-hand
+        side is minus ``H``'s column ``3 anchor + j`` on the free rows.
+        """
+        m = len(self.inverse)
+        H = sp.csc_matrix((data[self.ff], (self.ff_rows, self.ff_cols)), shape=(m, m))
+        vals = -data[self.fa]
+        rhs = np.zeros((m, 3))
+        for j in range(3):
+            sel = self.fa_cols == j
+            rhs[:, j] = np.bincount(self.fa_rows[sel], vals[sel], minlength=m)
+        return H, rhs
 
 
 def _small_against_frames(error: NDArray, frames: NDArray, tolerance: float) -> bool:
@@ -799,16 +751,8 @@ def _solve_frames_pcg(
 def _frame_system(graph: FoldingGraph, Q: NDArray) -> tuple[sp.csc_matrix, NDArray, NDArray]:
     """``H_ff`` in the fixed fill-reducing order (CSC), its right-hand sides (m, 3), the order."""
     structure = graph.frame_structure
-    data = structure.values(graph, Q)
-    m = len(structure.ff_indptr) - 1
-    rhs = np.zeros((m, 3))
-    vals = -data[structure.fa_entries]  # anchor frame is the identity: column j of I
-    for j in range(3):
-        sel = structure.fa_cols == j
-        rhs[:, j] = np.bincount(structure.fa_rows[sel], vals[sel], minlength=m)
-    inverse, entries, indptr, indices = structure.ordered_structure(graph.frame_order)
-    H_perm = sp.csc_matrix((data[entries], indices, indptr), shape=(m, m))
-    return H_perm, rhs[inverse], inverse
+    H, rhs = structure.ordered_system(structure.values(graph, Q))
+    return H, rhs, structure.inverse
 
 
 def _frames_from(graph: FoldingGraph, y: NDArray, inverse: NDArray) -> NDArray:
