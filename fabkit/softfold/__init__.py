@@ -5,7 +5,9 @@ sharpness, stitches, pins) is meshed by a quality constrained Delaunay
 triangulation (:mod:`~fabkit.softfold.mesh`); hints become a *fold field*,
 one folding operation ``F(alpha, theta)`` per vertex (box filter for soft
 hints, fold summation where they overlap: :mod:`~fabkit.softfold.field`,
-:mod:`~fabkit.softfold.operations`); the local folds of the one-rings are
+:mod:`~fabkit.softfold.operations`; exact clipping of triangles to fold
+regions: :mod:`~fabkit.softfold.clipping`; soft hints scaled to bend by
+their magnitude: :mod:`~fabkit.softfold.calibration`); the local folds of the one-rings are
 assembled by linear rotation-invariant coordinates
 (:mod:`~fabkit.softfold.globalfold`); optionally relaxed by shape matching
 and measured (:mod:`~fabkit.softfold.post`).

@@ -28,12 +28,13 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from fabkit.softfold.clipping import clip_to_polygons, clip_to_rectangle
 from fabkit.softfold.mesh import BOX_PAIRS_BRUTE_FORCE, SheetMesh, box_pairs
-from fabkit.softfold.threads import single_threaded_blas
 
 Weighting = Literal["area", "hat"]
 
-_CHUNK = 1 << 22
+CHUNK = 1 << 22
+"""Entries per batch of the chunked distance and overlap computations (temporaries stay small)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,7 +49,7 @@ class HintSupport:
         sharp: whether the hint is sharp.
         unit: (n,) half-angle per radian of magnitude: ``1/2`` for a sharp hint;
             ``w_i Theta / (m sum_k w_k)`` for a soft one, or the calibrated
-            value (see :func:`calibrate_support`).
+            value (see :func:`fabkit.softfold.calibration.calibrate_supports`).
     """
 
     vertices: NDArray[np.int64]
@@ -85,7 +86,7 @@ def polyline_directions(polyline: NDArray[np.float64], points: NDArray[np.float6
     best_dist = np.full(len(points), np.inf)
     best_seg = np.zeros(len(points), dtype=np.int64)
     best_t = np.zeros(len(points))
-    step = max(1, _CHUNK // max(n_seg, 1))
+    step = max(1, CHUNK // max(n_seg, 1))
     ax, ay, dx, dy, squared = a[:, 0], a[:, 1], d[:, 0], d[:, 1], lengths**2
     for lo in range(0, len(points), step):
         rx = points[lo : lo + step, 0, None] - ax  # (m, S), by component: no (m, S, 2) temporaries
@@ -269,7 +270,7 @@ def _clip_straight(
     grow = geometry.triangle_diameters.max()
     p, tris = geometry.mesh.points, geometry.mesh.triangles
     which, candidates = [], []
-    step = max(1, _CHUNK // (4 * len(tris)))
+    step = max(1, CHUNK // (4 * len(tris)))
     for lo in range(0, len(start), step):
         sl = slice(lo, lo + step)
         rx, ry = p[None, :, 0] - start[sl, None, 0], p[None, :, 1] - start[sl, None, 1]  # (h, V)
@@ -437,7 +438,7 @@ class Polylines:
         rows = self.straight[owner]
         if distances and rows.any():
             seg = self.seg_first[owner[rows]]
-            dist[rows] = _point_segment_distance(points[rows], self.seg_start[seg], self.seg_end[seg])
+            dist[rows] = point_segment_distance(points[rows], self.seg_start[seg], self.seg_end[seg])
         if not rows.all():
             order = np.argsort(owner, kind="stable")
             bounds = np.searchsorted(owner[order], np.arange(len(self) + 1))
@@ -448,222 +449,12 @@ class Polylines:
         return alpha, dist
 
 
-def _point_segment_distance(q: NDArray, a: NDArray, b: NDArray) -> NDArray[np.float64]:
+def point_segment_distance(q: NDArray, a: NDArray, b: NDArray) -> NDArray[np.float64]:
     """Distances (...) of points q (..., 2) to segments a-b (..., 2), broadcast."""
     dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
     rx, ry = q[..., 0] - a[..., 0], q[..., 1] - a[..., 1]
     t = np.clip((rx * dx + ry * dy) / np.maximum(dx * dx + dy * dy, 1e-300), 0.0, 1.0)
     return np.hypot(rx - t * dx, ry - t * dy)
-
-
-def clip_to_rectangle(
-    tri: NDArray[np.float64], start: NDArray[np.float64], end: NDArray[np.float64], radius: float | NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Area (C,) and centroid (C, 2) of triangles (C, 3, 2) clipped to the band of half-width ``radius``.
-
-    The band is the rectangle around the segment ``start``-``end`` with flat
-    caps (the segment's ``buffer(radius, cap_style="flat")``). ``start``,
-    ``end`` (2,) or (C, 2) and ``radius`` (scalar or (C,)) may differ per
-    triangle, so that the bands of many hints are clipped in one call.
-    Sutherland-Hodgman against its four sides, vectorised over the
-    triangles. Centroids of empty pieces are zeros.
-    """
-    n = len(tri)
-    start = np.broadcast_to(np.asarray(start, dtype=float), (n, 2))
-    d = np.broadcast_to(np.asarray(end, dtype=float), (n, 2)) - start
-    length = np.linalg.norm(d, axis=1)
-    radius = np.broadcast_to(np.asarray(radius, dtype=float), (n,))
-    axis = d / length[:, None]
-    normal = np.column_stack([-axis[:, 1], axis[:, 0]])
-    rel = tri - start[:, None, :]
-    local = np.stack([np.einsum("cvk,ck->cv", rel, axis), np.einsum("cvk,ck->cv", rel, normal)], axis=-1)
-    s, t = local[..., 0], local[..., 1]
-    area = np.zeros(n)
-    centre = np.zeros((n, 2))
-    L, r = length[:, None], radius[:, None]
-    whole = ((s > 0) & (s < L) & (np.abs(t) < r)).all(axis=1)
-    outside = (s <= 0).all(axis=1) | (s >= L).all(axis=1) | (t <= -r).all(axis=1) | (t >= r).all(axis=1)
-    e1, e2 = tri[whole, 1] - tri[whole, 0], tri[whole, 2] - tri[whole, 0]
-    area[whole] = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    centre[whole] = tri[whole].mean(axis=1)
-    cut = np.flatnonzero(~whole & ~outside)
-    area[cut], centre[cut] = _clip_local(local[cut], start[cut], axis[cut], normal[cut], length[cut], radius[cut])
-    return area, centre
-
-
-def _clip_local(
-    poly: NDArray, start: NDArray, axis: NDArray, normal: NDArray, length: NDArray, radius: NDArray
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`clip_to_rectangle` for triangles (C, 3, 2) given in their bands' frames (along, across).
-
-    ``start``, ``axis``, ``normal`` (C, 2) and ``length``, ``radius`` (C,) are each triangle's band.
-    """
-    count = np.full(len(poly), 3)
-    zero = np.zeros(len(poly))
-    for a, b in (((1.0, 0.0), zero), ((-1.0, 0.0), length), ((0.0, 1.0), radius), ((0.0, -1.0), radius)):
-        f = poly @ np.asarray(a) + b[:, None]
-        cut = np.flatnonzero(((np.arange(poly.shape[1]) < count[:, None]) & (f < 0)).any(axis=1))
-        if len(cut) == 0:  # no polygon reaches past this side
-            continue
-        piece, piece_count = _clip_half_plane(poly[cut], f[cut], count[cut])
-        if piece.shape[1] > poly.shape[1]:
-            poly = np.concatenate([poly, np.zeros((len(poly), piece.shape[1] - poly.shape[1], 2))], axis=1)
-        poly[cut, : piece.shape[1]] = piece
-        count[cut] = piece_count
-    k = np.arange(poly.shape[1])
-    valid = k < count[:, None]
-    nxt = np.where(k + 1 < count[:, None], k + 1, 0)
-    q = np.take_along_axis(poly, nxt[..., None], axis=1)
-    cross = np.where(valid, poly[..., 0] * q[..., 1] - poly[..., 1] * q[..., 0], 0.0)
-    signed = 0.5 * cross.sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cs = np.where(signed[:, None] != 0, np.einsum("cm,cmk->ck", cross, poly + q) / (6.0 * signed[:, None]), 0.0)
-    centre = start + cs[:, :1] * axis + cs[:, 1:] * normal
-    return np.abs(signed), np.where(signed[:, None] != 0, centre, 0.0)
-
-
-def _clip_half_plane(poly: NDArray, f: NDArray, count: NDArray) -> tuple[NDArray, NDArray]:
-    """One Sutherland-Hodgman step: polygons (C, m, 2) of ``count`` (C,) vertices cut to ``f >= 0`` (f (C, m)).
-
-    Returns the pieces (C, m', 2) and their vertex counts (C,).
-    """
-    m = poly.shape[1]
-    k = np.arange(m)
-    valid = k < count[:, None]
-    nxt = np.where(k + 1 < count[:, None], k + 1, 0)
-    q = np.take_along_axis(poly, nxt[..., None], axis=1)
-    fq = np.take_along_axis(f, nxt, axis=1)
-    keep = valid & (f >= 0)
-    cross = valid & ((f >= 0) != (fq >= 0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(cross, f / (f - fq), 0.0)
-    out = np.stack([poly, poly + t[..., None] * (q - poly)], axis=2).reshape(len(poly), 2 * m, 2)
-    mask = np.stack([keep, cross], axis=2).reshape(len(poly), 2 * m)
-    order = np.argsort(~mask, axis=1, kind="stable")
-    count = mask.sum(axis=1)
-    width = max(int(count.max(initial=0)), 1)
-    return np.take_along_axis(out, order[:, :width, None], axis=1), count
-
-
-CLIP_TIE = 1e-12
-"""Boundary pieces shorter than this fraction of their edge, and crossings closer than this
-(in units of a triangle side) along a triangle's boundary, count as one point."""
-
-
-def _shoelace(p: NDArray, q: NDArray) -> NDArray[np.float64]:
-    """Green's theorem terms (..., 3) of directed segments p -> q (..., 2): area, x and y first moments."""
-    cross = p[..., 0] * q[..., 1] - q[..., 0] * p[..., 1]
-    return np.stack([0.5 * cross, (p[..., 0] + q[..., 0]) * cross / 6.0, (p[..., 1] + q[..., 1]) * cross / 6.0], axis=-1)
-
-
-def _perimeter_points(tri: NDArray, position: NDArray) -> NDArray[np.float64]:
-    """Points (K, 2) at perimeter positions (K,) in ``[0, 3]`` of triangles (K, 3, 2): ``k + t`` is on side ``k``."""
-    k = np.minimum(np.floor(position), 2).astype(np.int64)
-    r = np.arange(len(k))
-    return tri[r, k] + (position - k)[:, None] * (tri[r, (k + 1) % 3] - tri[r, k])
-
-
-def clip_to_polygons(tri: NDArray[np.float64], owner: NDArray[np.int64], regions) -> tuple[NDArray, NDArray]:
-    """Area (C,) and centroid (C, 2) of triangles (C, 3, 2) inside ``regions[owner]`` (shapely (multi-)polygons).
-
-    Exact, vectorised, by Green's theorem: the boundary of ``T & P`` is the
-    part of ``P``'s boundary strictly inside ``T`` (each edge clipped by
-    Cyrus-Beck against the three sides), closed by arcs of ``T``'s boundary
-    that run counter-clockwise from each point where ``P``'s boundary leaves
-    ``T`` to the next point where it enters. A triangle that no boundary
-    crosses is wholly inside or outside, as its centroid. The few that the
-    rules cannot settle (crossings that do not alternate, e.g. at a
-    near-tangency, or a boundary loop wholly inside one triangle) are
-    clipped by GEOS. Triangles are counter-clockwise; centroids of empty
-    pieces are zeros.
-    """
-    import shapely
-
-    n = len(tri)
-    parts, part_region = shapely.get_parts(regions, return_index=True)  # multi-polygons into polygons
-    oriented = shapely.orient_polygons(parts, exterior_cw=False)  # every ring with its region on the left
-    rings, ring_part = shapely.get_rings(oriented, return_index=True)
-    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
-    same = ring_of[1:] == ring_of[:-1]
-    ea, eb = coords[:-1][same], coords[1:][same]
-    edge_region = part_region[ring_part[ring_of[:-1][same]]]
-    c, e = box_pairs(np.column_stack([tri.min(axis=1), tri.max(axis=1)]), np.column_stack([np.minimum(ea, eb), np.maximum(ea, eb)]))
-    mine = owner[c] == edge_region[e]
-    origin = tri[:, 0]  # Green's theorem about each triangle's first corner: no cancellation
-    local = tri - origin[:, None]
-    c = c[mine]
-    a, d = ea[e[mine]] - origin[c], eb[e[mine]] - ea[e[mine]]
-    # Cyrus-Beck: s in (s_lo, s_hi) where f_k(a + s d) > 0 on all three sides
-    v = local[c]
-    side = np.roll(v, -1, axis=1) - v
-    fa = side[..., 0] * (a[:, None, 1] - v[..., 1]) - side[..., 1] * (a[:, None, 0] - v[..., 0])
-    fb = fa + side[..., 0] * d[:, None, 1] - side[..., 1] * d[:, None, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = fa / (fa - fb)
-    lower = np.where((fa <= 0) & (fb > 0), s, -np.inf)  # enters across side k
-    upper = np.where((fa > 0) & (fb <= 0), s, np.inf)  # leaves across side k
-    k_lo, k_hi = np.argmax(lower, axis=1), np.argmin(upper, axis=1)
-    rows = np.arange(len(c))
-    lo, hi = lower[rows, k_lo], upper[rows, k_hi]
-    s_lo, s_hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
-    ok = ~((fa <= 0) & (fb <= 0)).any(axis=1) & (s_hi - s_lo > CLIP_TIE)
-    c, a, d, v, side = c[ok], a[ok], d[ok], v[ok], side[ok]
-    s_lo, s_hi, k_lo, k_hi, lo, hi = s_lo[ok], s_hi[ok], k_lo[ok], k_hi[ok], lo[ok], hi[ok]
-    p0, p1 = a + s_lo[:, None] * d, a + s_hi[:, None] * d
-    moments = np.zeros((n, 3))
-    np.add.at(moments, c, _shoelace(p0, p1))
-
-    def position(sel: NDArray, point: NDArray, k: NDArray) -> NDArray:
-        r = np.flatnonzero(sel)
-        vk, sk = v[r, k[r]], side[r, k[r]]
-        t = np.einsum("kd,kd->k", point[r] - vk, sk) / np.einsum("kd,kd->k", sk, sk)
-        return k[r] + np.clip(t, 0.0, 1.0)
-
-    enters, leaves = np.isfinite(lo), np.isfinite(hi)
-    ev_c = np.r_[c[leaves], c[enters]]
-    ev_pos = np.mod(np.r_[position(leaves, p1, k_hi), position(enters, p0, k_lo)], 3.0)
-    ev_pos[ev_pos > 3.0 - CLIP_TIE] = 0.0
-    ev_in = np.r_[np.zeros(leaves.sum(), dtype=bool), np.ones(enters.sum(), dtype=bool)]
-    order = np.lexsort((ev_in, ev_pos, ev_c))
-    ev_c, ev_pos, ev_in = ev_c[order], ev_pos[order], ev_in[order]
-    # an entry and an exit at one point are two pieces that meet on the side: the exit comes first
-    swap = np.flatnonzero((ev_c[1:] == ev_c[:-1]) & (ev_pos[1:] - ev_pos[:-1] <= CLIP_TIE) & ev_in[:-1] & ~ev_in[1:])
-    ev_in[swap], ev_in[swap + 1], ev_pos[swap + 1] = False, True, ev_pos[swap]
-    first = np.flatnonzero(np.r_[True, ev_c[1:] != ev_c[:-1]])[: len(ev_c)]
-    nxt = np.arange(len(ev_c)) + 1
-    nxt[np.r_[first[1:], len(ev_c)][: len(first)] - 1] = first  # cyclic within each triangle
-    unsettled = np.zeros(n, dtype=bool)
-    unsettled[ev_c[ev_in == ev_in[nxt]]] = True  # crossings that do not alternate
-    arc = np.flatnonzero(~ev_in & ~unsettled[ev_c])
-    q0, q1 = ev_pos[arc], ev_pos[nxt[arc]]
-    q1 = np.where(q1 < q0, q1 + 3.0, q1)
-    vt = local[ev_c[arc]]
-    start, end = _perimeter_points(vt, q0), _perimeter_points(vt, np.mod(q1, 3.0))
-    corner = np.floor(q0)[:, None] + np.arange(1, 4)  # the corners passed on the way, at most three
-    path = np.where((corner < q1[:, None])[..., None], vt[np.arange(len(vt))[:, None], corner.astype(np.int64) % 3], end[:, None])
-    path = np.concatenate([start[:, None], path, end[:, None]], axis=1)
-    np.add.at(moments, ev_c[arc], _shoelace(path[:, :-1], path[:, 1:]).sum(axis=1))
-    crossed = np.zeros(n, dtype=bool)
-    crossed[ev_c] = True
-    looped = np.zeros(n, dtype=bool)
-    looped[c] = True
-    unsettled |= looped & ~crossed
-    quiet = np.flatnonzero(~looped)
-    g = tri[quiet].mean(axis=1)
-    whole = quiet[shapely.contains_xy(regions[owner[quiet]], g[:, 0], g[:, 1])]
-    moments[whole] = _shoelace(local[whole], np.roll(local[whole], -1, axis=1)).sum(axis=1)
-    rest = np.flatnonzero(unsettled)
-    if len(rest):
-        pieces = shapely.intersection(shapely.polygons(tri[rest]), regions[owner[rest]])
-        area = shapely.area(pieces)
-        solid = area > 0
-        centre = np.zeros((len(rest), 2))
-        centre[solid] = shapely.get_coordinates(shapely.centroid(pieces[solid]))
-        moments[rest] = np.column_stack([area, area[:, None] * (centre - origin[rest])])
-    area = moments[:, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        centre = np.where(area[:, None] > 0, origin + moments[:, 1:] / area[:, None], 0.0)
-    return np.maximum(area, 0.0), centre
 
 
 def _barycentric(tri: NDArray, q: NDArray) -> NDArray:
@@ -925,287 +716,3 @@ def field_plan(
             owner[first], hint[idx], np.where(pad, 0.0, unit[idx]), alpha[idx], np.where(pad, 0.0, np.ones(idx.shape)), k, tables
         ))
     return FieldPlan(count, owner[single], hint[single], unit[single], alpha[single], tuple(groups))
-
-
-# ------------------------------------------------------------- calibration
-CALIBRATION_MARGIN = 3.0
-"""The bending of a soft hint is integrated over the triangles within its region's half-width
-plus this many edge lengths of the hint (where the frames have turned all the way)."""
-
-
-def wedge_operators(graph, pairs: NDArray[np.int64]) -> NDArray[np.float64]:
-    """First-order matching rotations of the wedges of ``pairs`` (K,): (K, 2, 6) linear maps.
-
-    Global folding matches the two local folds of a pair's wedge (its one or
-    two shared triangles, six corners ``p_k``) by the rotation ``Q_ab`` that
-    best takes node ``b``'s fold onto ``a``'s, points weighted by a third of
-    their triangle's area ``A``, triangle normals by ``A^2``
-    (:func:`fabkit.softfold.globalfold.pair_rotations_between`). To first
-    order a fold lifts ``p_k`` by a height ``z_k`` and tilts a triangle's
-    normal by minus the gradient of the heights' linear interpolant, and the
-    best rotation is ``I + [omega]_x`` with ``omega_z = 0`` and ``(omega_x,
-    omega_y)`` the solution of a 2 x 2 weighted least-squares problem that is
-    linear in the height differences ``dz_k = z^b_k - z^a_k``. Returns that
-    map: ``(omega_x, omega_y) = M @ dz`` with ``dz`` ordered as the corners of
-    ``pair_triangles`` (a missing second triangle has weight zero).
-    """
-    mesh = graph.mesh
-    present = graph.pair_triangles[pairs] >= 0  # (K, 2)
-    tri = np.maximum(graph.pair_triangles[pairs], 0)
-    area = np.where(present, mesh.triangles_area[tri], 0.0)
-    corners = mesh.triangles[tri].reshape(-1, 6)
-    px, py = mesh.points[:, 0][corners], mesh.points[:, 1][corners]  # (K, 6)
-    w = np.repeat(area / 3.0, 3, axis=1)  # point weights
-    total = w.sum(axis=1)
-    x = px - (w * px).sum(axis=1)[:, None] / total[:, None]
-    y = py - (w * py).sum(axis=1)[:, None] / total[:, None]
-    gx, gy = _p1_gradients(mesh)
-    gx, gy = gx[tri].reshape(-1, 6), gy[tri].reshape(-1, 6)  # each corner's basis function on its triangle
-    v = area**2  # normal weights
-    vv, vr = v.sum(axis=1), np.repeat(v, 3, axis=1)
-    # normal equations: [Syy + V, -Sxy; -Sxy, Sxx + V] omega = [c1; c2] . dz
-    m11 = np.einsum("kc,kc->k", w * y, y) + vv
-    m22 = np.einsum("kc,kc->k", w * x, x) + vv
-    m12 = -np.einsum("kc,kc->k", w * x, y)
-    c1 = -w * y - vr * gy
-    c2 = w * x + vr * gx
-    den = m11 * m22 - m12 * m12
-    out = np.empty((len(pairs), 2, 6))
-    out[:, 0] = (m22 / den)[:, None] * c1 - (m12 / den)[:, None] * c2
-    out[:, 1] = (m11 / den)[:, None] * c2 - (m12 / den)[:, None] * c1
-    return out
-
-
-def _p1_gradients(mesh: SheetMesh) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Gradients (T, 3) x and y of each triangle's three linear basis functions (1 at one corner, 0 at the others)."""
-    p = mesh.points[mesh.triangles]
-    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    gx = np.column_stack([e1[:, 1] - e2[:, 1], e2[:, 1], -e1[:, 1]]) / det[:, None]
-    gy = np.column_stack([e2[:, 0] - e1[:, 0], -e2[:, 0], e1[:, 0]]) / det[:, None]
-    return gx, gy
-
-
-def first_order_pair_rotations(
-    graph, pairs: NDArray[np.int64], alpha_a: NDArray, theta_a: NDArray, alpha_b: NDArray, theta_b: NDArray
-) -> NDArray[np.float64]:
-    """Rotation vectors (K, 3) of ``Q_ab`` for small folds at both nodes of ``pairs`` (K,), to first order.
-
-    The derivative at ``theta = 0`` of
-    :func:`fabkit.softfold.globalfold.pair_rotations_between` (which is
-    ``I + [omega]_x + O(theta^2)``), for folds ``(alpha, theta)`` (K,) at
-    each pair's nodes ``a`` and ``b``; ``pairs`` may repeat. A fold of
-    direction ``alpha`` at centre ``c`` lifts a corner ``p`` by ``theta |n .
-    (p - c)|``, ``n = (-sin alpha, cos alpha)``; see :func:`wedge_operators`.
-    """
-    along_x = first_order_turns(graph, pairs, np.zeros(len(pairs)), alpha_a, theta_a, alpha_b, theta_b)
-    along_y = first_order_turns(graph, pairs, np.full(len(pairs), 0.5 * np.pi), alpha_a, theta_a, alpha_b, theta_b)
-    return np.column_stack([along_x, along_y, np.zeros(len(pairs))])
-
-
-def first_order_turns(
-    graph,
-    pairs: NDArray[np.int64],
-    axis: NDArray[np.float64],
-    alpha_a: NDArray,
-    theta_a: NDArray,
-    alpha_b: NDArray,
-    theta_b: NDArray,
-) -> NDArray[np.float64]:
-    """``omega . (cos axis, sin axis, 0)`` (K,): the first-order turn of ``Q_ab`` about in-plane axes (K,) radians.
-
-    As :func:`first_order_pair_rotations`, projected on the way: the wedge
-    operator's two rows are combined before they meet the heights.
-    """
-    mesh = graph.mesh
-    unique, inverse = np.unique(pairs, return_inverse=True)
-    operator = wedge_operators(graph, unique)  # (U, 2, 6)
-    operator = np.cos(axis)[:, None] * operator[inverse, 0] + np.sin(axis)[:, None] * operator[inverse, 1]  # (K, 6)
-    corners = mesh.triangles[np.maximum(graph.pair_triangles[pairs], 0)].reshape(-1, 6)
-    px, py = mesh.points[:, 0][corners], mesh.points[:, 1][corners]  # (K, 6)
-    centre = mesh.points[graph.node_vertex[graph.pairs[pairs]]]  # (K, 2, 2): a, b
-
-    def lift(alpha: NDArray, theta: NDArray, c: NDArray) -> NDArray:
-        ny, nx = np.cos(alpha), -np.sin(alpha)
-        offset = c[:, 0] * nx + c[:, 1] * ny
-        return theta[:, None] * np.abs(px * nx[:, None] + py * ny[:, None] - offset[:, None])
-
-    dz = lift(alpha_b, theta_b, centre[:, 1]) - lift(alpha_a, theta_a, centre[:, 0])
-    return np.einsum("kj,kj->k", operator, dz)
-
-
-def calibrate_supports(
-    graph, geometry: MeshGeometry, supports: list[HintSupport], polylines: list[NDArray], radii: list[float]
-) -> list[HintSupport]:
-    """Rescale soft supports so that their bending integrates to magnitude x hint length.
-
-    The paper's box filter keeps ``sum theta_i`` equal to that of the sharp
-    hint, but global folding turns a soft band of V-shaped local folds by less
-    than the sum suggests (about 0.87 of the magnitude on quality Delaunay
-    meshes, whatever the resolution). Here the filter's shape (``theta_i``
-    proportional to ``w_i``) is kept and only its scale is set, from the
-    linearised global response. For small folds the pair rotations are
-    ``I + [omega]_x`` with ``omega`` linear in the half-angles
-    (:func:`first_order_pair_rotations`, closed form; only the turn about
-    the hint's tangent is needed, :func:`first_order_turns`), and the frame solve
-    is linear in them: one solve with the factored graph Laplacian (all soft
-    hints at once, one right-hand side each) gives each node's frame
-    rotation ``psi`` about the hint's tangent per unit scale, whose
-    integrated bending :func:`integrated_bending` over the band and
-    :data:`CALIBRATION_MARGIN` edge lengths around it should be ``m L``.
-    """
-    soft = [k for k, s in enumerate(supports) if not s.sharp]
-    if not soft:
-        return list(supports)
-    mesh = graph.mesh
-    n, V, H = graph.num_nodes, mesh.num_vertices, len(soft)
-    a, b = graph.pairs[:, 0], graph.pairs[:, 1]
-    # the rows (hint column, pair) of every pair with a node in the column's support, and each end's
-    # support row (-1 outside), from a table (columns, V) of support rows, a few columns at a time
-    offset = np.cumsum([0] + [len(supports[k].vertices) for k in soft])
-    va, vb = graph.node_vertex[a], graph.node_vertex[b]
-    col, pair, row_a, row_b = [], [], [], []
-    step = max(1, _CHUNK // max(V, len(a)))
-    for lo in range(0, H, step):
-        table = np.full((min(step, H - lo), V), -1, dtype=np.int64)
-        for c in range(lo, lo + len(table)):
-            table[c - lo, supports[soft[c]].vertices] = np.arange(offset[c], offset[c + 1])
-        ra, rb = table[:, va], table[:, vb]  # (h, P)
-        w, q = np.nonzero((ra >= 0) | (rb >= 0))
-        col.append(w + lo)
-        pair.append(q)
-        row_a.append(ra[w, q])
-        row_b.append(rb[w, q])
-    col, pair, row_a, row_b = (np.concatenate(x) for x in (col, pair, row_a, row_b))
-    sup_alpha = np.concatenate([supports[k].alpha for k in soft])
-    sup_theta = np.concatenate([supports[k].weights for k in soft])
-    pick = lambda values, row: np.where(row >= 0, values[np.maximum(row, 0)], 0.0)
-    # the bending rotation: about the hint's tangent at the pair's midpoint
-    lines = Polylines.of([polylines[k] for k in soft])
-    centre = mesh.points[graph.node_vertex]
-    tangent = lines.directions(col, 0.5 * (centre[a[pair]] + centre[b[pair]]))
-    turn = first_order_turns(
-        graph, pair, tangent, pick(sup_alpha, row_a), pick(sup_theta, row_a), pick(sup_alpha, row_b), pick(sup_theta, row_b)
-    )
-    flux = graph.pair_weights[pair] * turn
-    rhs = (np.bincount(b[pair] * H + col, flux, minlength=n * H) - np.bincount(a[pair] * H + col, flux, minlength=n * H))
-    rhs = rhs.reshape(n, H)
-    free, lap = graph.frame_laplacian
-    psi = np.zeros_like(rhs)
-    with single_threaded_blas():  # many small supernodal BLAS calls: threads only contend
-        psi[free] = lap.solve(np.ascontiguousarray(rhs[free]))
-    # each hint's bending over the triangles within its region's half-width and a margin of the hint
-    reach = np.array([radii[k] for k in soft]) + CALIBRATION_MARGIN * mesh.edge_length
-    owner, tris = triangles_near(geometry, lines, reach)
-    along = lines.directions(owner, geometry.triangle_centroids[tris])
-    density = _bending_density(mesh, psi[mesh.triangles[tris], owner[:, None]], tris, along)
-    bending_all = np.bincount(owner, density, minlength=H)
-    out = list(supports)
-    for c, k in enumerate(soft):
-        sup = supports[k]
-        bending = float(bending_all[c])
-        length = float(lines.lengths[c])
-        if not np.isfinite(bending) or abs(bending) < 1e-12 * length:
-            continue
-        out[k] = HintSupport(
-            sup.vertices, sup.weights, sup.alpha, sup.hint_vertex_count, False, sup.weights * (length / abs(bending))
-        )
-    return out
-
-
-def triangles_near(
-    geometry: MeshGeometry, lines: Polylines, reach: NDArray[np.float64]
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Pairs ``(polyline, triangle)``, sorted, of triangles at distance at most ``reach`` (H,) from polylines (H,).
-
-    A triangle is near when a corner is within ``reach``, and far when every
-    corner is beyond ``reach`` plus its longest side. Between the two, per
-    polyline segment (the closest points of a triangle and a segment that do
-    not cross include a corner or an end of the segment): near when an end
-    is within ``reach`` of a side or inside, or the segment crosses a side.
-    """
-    mesh = geometry.mesh
-    V, tris = mesh.num_vertices, mesh.triangles
-    owner, tri, closest = [], [], []
-    straight = np.flatnonzero(lines.straight)
-    step = max(1, _CHUNK // (4 * len(tris)))
-    for lo in range(0, len(straight), step):  # straight polylines: every vertex's distance, then the corners'
-        h = straight[lo : lo + step]
-        seg = lines.seg_first[h]
-        dist = _point_segment_distance(mesh.points[None], lines.seg_start[seg][:, None], lines.seg_end[seg][:, None])
-        corner = dist[:, tris].min(axis=2)  # (h, T)
-        w, t = np.nonzero(corner <= (reach[h] + geometry.triangle_diameters.max())[:, None])
-        owner.append(h[w])
-        tri.append(t)
-        closest.append(corner[w, t])
-    curved = np.flatnonzero(~lines.straight)
-    if len(curved):  # the others: the triangles in their grown boxes, each vertex's distance once
-        w, t = geometry.triangles_meeting(lines.boxes[curved] + np.outer(reach[curved], [-1, -1, 1, 1]))
-        keys, inverse = np.unique(curved[w, None] * V + tris[t], return_inverse=True)
-        _, dist = lines.directions_and_distances(keys // V, mesh.points[keys % V])
-        owner.append(curved[w])
-        tri.append(t)
-        closest.append(dist[inverse.reshape(-1, 3)].min(axis=1))
-    owner, tri, closest = np.concatenate(owner), np.concatenate(tri), np.concatenate(closest)
-    order = np.lexsort((tri, owner))
-    owner, tri, closest = owner[order], tri[order], closest[order]
-    near = closest <= reach[owner]
-    shell = np.flatnonzero(~near & (closest <= reach[owner] + geometry.triangle_diameters[tri]))
-    if len(shell):
-        seg_owner, seg_a, seg_b = lines.seg_owner, lines.seg_start, lines.seg_end
-        r = reach[seg_owner]
-        seg_boxes = np.column_stack([np.minimum(seg_a, seg_b) - r[:, None], np.maximum(seg_a, seg_b) + r[:, None]])
-        row, seg = box_pairs(geometry.triangle_boxes[tri[shell]], seg_boxes)
-        mine = seg_owner[seg] == owner[shell[row]]
-        row, seg = row[mine], seg[mine]
-        hit = _segments_reach_triangles(geometry.triangle_corners[tri[shell[row]]], seg_a[seg], seg_b[seg], r[seg])
-        near[shell[np.unique(row[hit])]] = True
-    return owner[near], tri[near]
-
-
-def _segments_reach_triangles(p: NDArray, a: NDArray, b: NDArray, r: NDArray) -> NDArray[np.bool_]:
-    """Whether segments a-b (K, 2) come within ``r`` (K,) of triangles (K, 3, 2) that no corner of is within ``r``.
-
-    Then the closest points are an end of the segment and a side, unless
-    the segment crosses a side or lies inside.
-    """
-    q = np.roll(p, -1, axis=1)
-    cross = lambda u, w: u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
-    side = q - p
-    sa, sb = cross(side, a[:, None] - p), cross(side, b[:, None] - p)  # the ends against each side's line
-    d = (b - a)[:, None]
-    pa, pq = cross(d, p - a[:, None]), cross(d, q - a[:, None])  # each side's ends against the segment's line
-    hit = ((sa * sb <= 0) & (pa * pq <= 0)).any(axis=1) | (sa >= 0).all(axis=1)  # crosses, or starts inside
-    for end in (a, b):
-        hit |= (_point_segment_distance(end[:, None], p, q) <= r[:, None]).any(axis=1)
-    return hit
-
-
-def integrated_bending(
-    mesh: SheetMesh, rotation: NDArray[np.float64], triangles: NDArray[np.int64], polyline: NDArray[np.float64]
-) -> float:
-    """``int int d(psi)/dn dA`` over ``triangles`` for a small bending rotation field.
-
-    ``rotation`` (V,) is each vertex's frame rotation about the hint's
-    tangent, ``n`` the hint's in-plane normal at the triangle's centroid, and
-    the derivative the P1 gradient. For a band bent by ``kappa`` about the
-    hint this is ``int int kappa dA``, which a fold of magnitude ``m`` along a
-    hint of length ``L`` should make ``m L``.
-    """
-    alpha, _ = polyline_directions(polyline, mesh.points[mesh.triangles[triangles]].mean(axis=1))
-    return float(np.sum(_bending_density(mesh, rotation[mesh.triangles[triangles]], triangles, alpha)))
-
-
-def _bending_density(
-    mesh: SheetMesh, corner_rotation: NDArray[np.float64], triangles: NDArray[np.int64], alpha: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """``A d(psi)/dn`` (K,) per triangle (K,) from its corners' rotations (K, 3) and hint directions (K,) rad."""
-    p = mesh.points[mesh.triangles[triangles]]  # (K, 3, 2)
-    normal = np.column_stack([-np.sin(alpha), np.cos(alpha)])
-    s = corner_rotation
-    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    g1, g2 = s[:, 1] - s[:, 0], s[:, 2] - s[:, 0]
-    gx = (g1 * d2[:, 1] - g2 * d1[:, 1]) / det
-    gy = (g2 * d1[:, 0] - g1 * d2[:, 0]) / det
-    return 0.5 * np.abs(det) * (gx * normal[:, 0] + gy * normal[:, 1])

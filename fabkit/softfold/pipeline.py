@@ -26,11 +26,11 @@ from fabkit.softfold.field import (
     HintSupport,
     MeshGeometry,
     Weighting,
-    calibrate_supports,
     contributions,
     field_plan,
     hint_supports,
 )
+from fabkit.softfold.calibration import calibrate_supports
 from fabkit.softfold.foldmap import FoldMap, fold_map_dict, read_fold_map
 from fabkit.softfold.globalfold import FoldingGraph, FrameSolver, GlobalFold, build_graph, fold_globally
 from fabkit.softfold.mesh import SheetMesh, mesh_fold_map
@@ -138,7 +138,7 @@ class SoftFolder:
         weighting: the box filter's weights: ``"area"`` (the paper's) or ``"hat"``.
         normalization: how a soft hint's fold angles are scaled:
             ``"curvature"`` (default) so that the bending integrates to the
-            magnitude (see :func:`fabkit.softfold.field.calibrate_supports`),
+            magnitude (see :func:`fabkit.softfold.calibration.calibrate_supports`),
             or ``"paper"``, the sum of the sharp hint's half-angles.
         frame_solver: ``"auto"`` (default: the tree frames when exact; below
             10,000 nodes a sparse LU for the first fold, then conjugate

@@ -17,20 +17,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fabkit.softfold import FoldHint, FoldMap, SoftFolder, softfold
+from fabkit.softfold.calibration import calibrate_supports, first_order_pair_rotations, triangles_near
+from fabkit.softfold.clipping import clip_to_polygons, clip_to_rectangle
 from fabkit.softfold.field import (
     MeshGeometry,
     Polylines,
-    calibrate_supports,
-    clip_to_polygons,
-    clip_to_rectangle,
     contributions,
     field_plan,
-    first_order_pair_rotations,
     hint_support,
     hint_supports,
     polyline_directions,
     sum_rows,
-    triangles_near,
 )
 from fabkit.softfold.globalfold import build_graph, pair_rotations_between
 from fabkit.softfold.mesh import _Path, _resample_open, _smallest_in_component, box_pairs, mesh_fold_map
