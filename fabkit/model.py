@@ -679,23 +679,22 @@ def _check_crossings(coords: NDArray, edges: NDArray) -> None:
 
 
 def _check_overlaps_at_vertices(coords: NDArray, edges: NDArray) -> None:
-    """Raise if two edges leave a vertex in the same direction (collinear, overlapping)."""
-    start = np.r_[edges[:, 0], edges[:, 1]]
-    end = np.r_[edges[:, 1], edges[:, 0]]
-    d = coords[end] - coords[start]
-    angle = np.arctan2(d[:, 1], d[:, 0])
-    order = np.lexsort((angle, start))
-    s, ang = start[order], angle[order]
-    same = (s[1:] == s[:-1]) & (np.diff(ang) < 1e-12)
-    # the sort is circular at each vertex: first and last directions may also coincide (near +-pi)
-    last = np.r_[s[1:] != s[:-1], True]
-    first = np.r_[True, s[1:] != s[:-1]]
-    wrap = (ang[first] + 2 * np.pi - ang[last] < 1e-12) & (np.flatnonzero(first) != np.flatnonzero(last))
-    pairs = [(order[:-1][same], order[1:][same]), (order[first][wrap], order[last][wrap])]
-    for i, j in pairs:
-        if len(i):
-            e1, e2 = sorted((int(i[0]) % len(edges), int(j[0]) % len(edges)))
-            raise InvalidPattern(f"edges {e1} and {e2} overlap", edges=(e1, e2))
+    """Raise if two edges leave a vertex in the same direction (collinear, overlapping).
+
+    In the counter-clockwise fans (:func:`vertex_fans`) such a pair is a zero
+    sector, or one of a full turn where the sort put the two apart across
+    ``+-pi``; a vertex with a single edge has the only legitimate full turn.
+    """
+    fans = vertex_fans(coords, edges)
+    degree = np.diff(fans.offsets)
+    origin = np.repeat(np.arange(len(coords)), degree)
+    tol = 1e-12
+    bad = np.flatnonzero((fans.sector_angles < tol) | ((fans.sector_angles > 2 * np.pi - tol) & (degree[origin] > 1)))
+    if len(bad):
+        k = int(bad[0])
+        last = fans.offsets[origin[k] + 1] - 1
+        e1, e2 = sorted((int(fans.edges[k]), int(fans.edges[k + 1 if k < last else fans.offsets[origin[k]]])))
+        raise InvalidPattern(f"edges {e1} and {e2} overlap", edges=(e1, e2))
 
 
 def _segments_apart(s: NDArray, t: NDArray) -> NDArray[np.bool_]:
