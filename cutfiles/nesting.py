@@ -20,6 +20,15 @@ smallest x (then y) is the bottom-left position; across rotations the one
 whose footprint's box is leftmost (then lowest) wins, so fill goes in columns
 from the left and the last sheet's waste is one strip on the right.
 
+Robustness. GEOS's floating-point overlay can return a wrong difference
+without raising when edges coincide to within rounding (a polygon inside
+another along one of its edges came back whole), and touching NFPs are the
+rule here. So the chosen position is checked exactly against every placed
+piece near it (is it inside an NFP by more than ``_TOL``? plain arithmetic on
+the convex NFPs, no GEOS); a trial that fails is solved again by snap-rounded
+overlay (``grid_size``, fully robust), and dropped if it still fails. Free
+space is cut snap-rounded too.
+
 Speed. Each sheet keeps its free space (usable rectangle minus the placed
 footprints) as connected components. A footprint lies inside one component,
 and its *core* (the footprint eroded by ``r``, half its inscribed radius)
@@ -59,6 +68,7 @@ MITRE_LIMIT = 10.0
 """Mitre limit of the spacing offset: sharper corners are bevelled (still >= spacing away)."""
 
 _TOL = 1e-7  # mm
+_GRID = 1e-9  # mm, grid of the snap-rounded overlays (far below _TOL, far above rounding at sheet sizes)
 _QUAD_SEGS = 4
 _CHORD = float(np.cos(np.pi / (4 * _QUAD_SEGS)))  # GEOS arcs are chords: radius x this at their middles
 _MANY = 16  # trials with more NFPs than this take one union instead of successive differences
@@ -120,7 +130,9 @@ class _SheetState:
         b = self.free_bounds
         hit = (b[:, 0] < x1) & (b[:, 2] > x0) & (b[:, 1] < y1) & (b[:, 3] > y0)
         keep = [g for g, h in zip(self.free, hit) if not h]
-        cut = shapely.difference(np.array([g for g, h in zip(self.free, hit) if h], dtype=object), footprint)
+        cut = shapely.difference(
+            np.array([g for g, h in zip(self.free, hit) if h], dtype=object), footprint, grid_size=_GRID
+        )
         for part in shapely.get_parts(cut):
             if isinstance(part, shapely.Polygon) and part.area > 1e-3:
                 keep.append(part)
@@ -340,13 +352,44 @@ class Nester:
             [candidates[ci].pieces for ci, _, _ in trials],
             piece_bounds,
         )
-        feasible = np.flatnonzero(np.isfinite(points[:, 0]))
-        if not len(feasible):
-            return None
-        left = np.array([candidates[trials[k][0]].bounds[0] for k in feasible]) + points[feasible, 0]
-        bottom = np.array([candidates[trials[k][0]].bounds[1] for k in feasible]) + points[feasible, 1]
-        k = feasible[np.lexsort((np.round(bottom, 6), np.round(left, 6)))[0]]
-        return candidates[trials[k][0]], points[k]
+        checked = np.zeros(len(trials), dtype=bool)
+        while True:
+            feasible = np.flatnonzero(np.isfinite(points[:, 0]))
+            if not len(feasible):
+                return None
+            left = np.array([candidates[trials[k][0]].bounds[0] for k in feasible]) + points[feasible, 0]
+            bottom = np.array([candidates[trials[k][0]].bounds[1] for k in feasible]) + points[feasible, 1]
+            k = feasible[np.lexsort((np.round(bottom, 6), np.round(left, 6)))[0]]
+            cand = candidates[trials[k][0]]
+            if not self._overlaps_placed(state, cand, points[k]):
+                return cand, points[k]
+            if checked[k]:  # wrong even snap-rounded: give the trial up
+                points[k] = np.nan
+                continue
+            # GEOS's floating overlay missed an NFP here: solve this trial again, snap-rounded
+            checked[k] = True
+            points[k] = bottom_left_points(
+                trials[k][2][None], state.pieces, [np.arange(len(state.pieces))], [cand.pieces], piece_bounds,
+                grid_size=_GRID,
+            )[0]
+
+    def _overlaps_placed(self, state: _SheetState, cand: _Candidate, origin: NDArray) -> bool:
+        """Whether ``cand`` at ``origin`` overlaps a placed piece by more than ``_TOL``; exact, no GEOS."""
+        if not state.pieces:
+            return False
+        box = np.asarray(cand.bounds) + np.tile(origin, 2)
+        b = np.array(state.piece_bounds).reshape(-1, 4)
+        near = np.flatnonzero(
+            (b[:, 0] < box[2] - _TOL) & (b[:, 2] > box[0] + _TOL) & (b[:, 1] < box[3] - _TOL) & (b[:, 3] > box[1] + _TOL)
+        )
+        if not len(near):
+            return False
+        m = len(cand.pieces)
+        sa, ea, aa = _stack([state.pieces[i] for i in near])
+        sb, eb, ab = _stack([convex_edges(-p) for p in cand.pieces])
+        a_idx, b_idx = np.repeat(np.arange(len(near)), m), np.tile(np.arange(m), len(near))
+        verts = no_fit_vertices((sa[a_idx], ea[a_idx], aa[a_idx]), (sb[b_idx], eb[b_idx], ab[b_idx]))
+        return bool(inside_convex(np.asarray(origin, dtype=np.float64), verts, _TOL).any())
 
 
 def _area(coords: NDArray) -> float:
@@ -385,7 +428,12 @@ def _piece_box(start: NDArray, edges: NDArray) -> NDArray:
 
 
 def no_fit_polygons(placed: tuple[NDArray, NDArray, NDArray], moving: tuple[NDArray, NDArray, NDArray]) -> NDArray:
-    """NFPs ``A (+) (-B)`` of C pairs of convex pieces, as (C,) shapely polygons.
+    """NFPs of C pairs of convex pieces as (C,) shapely polygons; see :func:`no_fit_vertices`."""
+    return shapely.polygons(no_fit_vertices(placed, moving))
+
+
+def no_fit_vertices(placed: tuple[NDArray, NDArray, NDArray], moving: tuple[NDArray, NDArray, NDArray]) -> NDArray:
+    """NFPs ``A (+) (-B)`` of C pairs of convex pieces, as (C, W, 2) counter-clockwise rings.
 
     The Minkowski sum of two convex polygons: their edge vectors merged by
     angle, chained from the sum of their lowest vertices; O(n + m) per pair,
@@ -399,8 +447,28 @@ def no_fit_polygons(placed: tuple[NDArray, NDArray, NDArray], moving: tuple[NDAr
     order = np.argsort(np.concatenate([aa, ab], axis=1), axis=1, kind="stable")
     steps = np.take_along_axis(edges, order[:, :, None], axis=1)
     chain = np.cumsum(steps, axis=1)
-    verts = np.concatenate([np.zeros((len(chain), 1, 2)), chain[:, :-1]], axis=1) + (sa + sb)[:, None, :]
-    return shapely.polygons(verts)
+    return np.concatenate([np.zeros((len(chain), 1, 2)), chain[:, :-1]], axis=1) + (sa + sb)[:, None, :]
+
+
+def inside_convex(points: NDArray, rings: NDArray, tol: float) -> NDArray:
+    """Whether each point lies inside its convex CCW ring by more than ``tol``.
+
+    Args:
+        points: (C, 2) points, or one (2,) point for every ring.
+        rings: (C, W, 2) convex counter-clockwise rings; repeated vertices
+            (zero edges, as :func:`_stack` pads) are ignored.
+        tol: least distance from every edge line, mm.
+
+    Returns:
+        (C,) bool.
+    """
+    edges = np.roll(rings, -1, axis=1) - rings
+    length = np.hypot(edges[..., 0], edges[..., 1])
+    rel = np.asarray(points)[..., None, :] - rings
+    cross = edges[..., 0] * rel[..., 1] - edges[..., 1] * rel[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        side = np.where(length > 0, cross / length, np.inf)
+    return (side > tol).all(axis=1)
 
 
 def bottom_left_points(
@@ -409,6 +477,7 @@ def bottom_left_points(
     placed_sets: Sequence[NDArray],
     moving_sets: Sequence[Sequence[NDArray]],
     placed_bounds: NDArray | None = None,
+    grid_size: float | None = None,
 ) -> NDArray:
     """Lowest-x (then lowest-y) feasible origin of each of T trials, all at once.
 
@@ -418,6 +487,7 @@ def bottom_left_points(
         placed_sets: per trial, indices into ``placed`` of the pieces to avoid.
         moving_sets: per trial, the moving footprint's convex pieces (its frame).
         placed_bounds: (P, 4) boxes ``x0 y0 x1 y1`` of ``placed``; computed when None.
+        grid_size: snap-rounded overlay on this grid (mm), robust but slower; None: floating.
 
     Returns:
         (T, 2) origins, NaN where a trial has no feasible origin.
@@ -470,13 +540,15 @@ def bottom_left_points(
         counts = np.diff(starts)
         many = np.flatnonzero(counts > _MANY)
         for t in many:  # one union for crowded trials
-            regions[t] = shapely.difference(regions[t], shapely.union_all(nfps[starts[t] : starts[t + 1]]))
+            regions[t] = shapely.difference(
+                regions[t], shapely.union_all(nfps[starts[t] : starts[t + 1]], grid_size=grid_size), grid_size=grid_size
+            )
         # successive differences, vectorised across the other trials
         few = counts.copy()
         few[many] = 0
         for step in range(int(few.max(initial=0))):
             ts = np.flatnonzero(few > step)
-            regions[ts] = shapely.difference(regions[ts], nfps[starts[ts] + step])
+            regions[ts] = shapely.difference(regions[ts], nfps[starts[ts] + step], grid_size=grid_size)
     out = np.full((t_count, 2), np.nan)
     coords, which = shapely.get_coordinates(regions, return_index=True)
     if len(coords):

@@ -269,7 +269,7 @@ def _next_event(lines: Lines, cycle: NDArray[np.int64], t: float, eps: float):
     length = ((x[nxt] - x) * u).sum(axis=1)
     rate = ((v[nxt] - v) * u).sum(axis=1)
     best = None
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a crawl: never
         when = np.where(rate < 0, t + np.maximum(length, 0.0) / -rate, np.inf)
     # an edge of zero length that does not grow (between collinear neighbours) goes now
     when = np.where((length <= eps) & (rate <= eps), t, when)
@@ -289,7 +289,8 @@ def _next_event(lines: Lines, cycle: NDArray[np.int64], t: float, eps: float):
             ok = (closing < 0) & (s >= -eps)
             if not ok.any():
                 continue
-            tau = np.where(ok, np.maximum(s, 0.0) / np.where(ok, -closing, 1.0), np.inf)
+            with np.errstate(over="ignore"):  # closing at a crawl: never
+                tau = np.where(ok, np.maximum(s, 0.0) / np.where(ok, -closing, 1.0), np.inf)
             for k in others[np.argsort(tau)]:
                 i = int(np.flatnonzero(others == k)[0])
                 if not np.isfinite(tau[i]) or (best is not None and t + tau[i] >= best[0]):

@@ -10,8 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cutfiles.geometry import convex_pieces, ring, rotation, shape_key
-from cutfiles.nesting import convex_edges, nest, no_fit_polygons
+from cutfiles.nesting import convex_edges, inside_convex, nest, no_fit_polygons
 from fabkit.errors import InputError
+from tests.oracles import area_between
 
 
 def _convex(seed: int, n: int, r: float = 20.0) -> np.ndarray:
@@ -37,7 +38,7 @@ def test_nfp_is_the_minkowski_difference(seed_a, seed_b, na, nb):
     )[0]
     brute = shapely.convex_hull(shapely.multipoints((a[:, None] - b[None]).reshape(-1, 2)))
     assert nfp.is_valid
-    assert shapely.symmetric_difference(nfp, brute).area < 1e-7 * brute.area
+    assert area_between(nfp, brute) < 1e-7 * brute.area
     # first principles: B moved to a point inside the NFP overlaps A, to one outside does not
     pa = shapely.Polygon(a)
     rng = np.random.default_rng(seed_a ^ seed_b)
@@ -58,7 +59,7 @@ def test_convex_pieces_tile_the_polygon(seed, n):
     pieces = convex_pieces(poly)
     union = shapely.union_all([shapely.Polygon(p) for p in pieces])
     assert abs(sum(shapely.Polygon(p).area for p in pieces) - poly.area) < 1e-9 * poly.area
-    assert shapely.symmetric_difference(union, poly).area < 1e-9 * poly.area
+    assert area_between(union, poly) < 1e-9 * poly.area
     for p in pieces:
         q = shapely.Polygon(p)
         assert abs(q.area - q.convex_hull.area) < 1e-9 * q.area
@@ -165,3 +166,36 @@ def test_skipping_full_sheets_by_shape_changes_nothing(monkeypatch):
     slow, n_slow = nest(moved, (300, 200), spacing=3, margin=5)
     assert n_slow == n_fast
     assert [(p.sheet, p.angle, p.offset) for p in slow] == [(p.sheet, p.angle, p.offset) for p in fast]
+
+
+def test_inside_convex_by_hand():
+    square = np.array([[[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [0.0, 2.0]]])  # a padded vertex
+    points = np.array([[1.0, 1.0], [1.0, 0.0], [1.0, 0.05], [3.0, 1.0]])
+    got = [bool(inside_convex(p, square, 0.1)[0]) for p in points]
+    assert got == [True, False, False, False]  # on an edge or within tol of it is not inside
+
+
+def test_placements_stay_apart_when_the_floating_overlay_fails(monkeypatch):
+    # GEOS's floating overlay can return a difference unchanged when edges coincide to within
+    # rounding. Simulate it everywhere: every floating difference leaves its input whole, so each
+    # bottom-left point would sit on placed parts. The exact check must catch every one, and the
+    # snap-rounded re-solve must find the places the working overlay finds.
+    polys = [shapely.Polygon(_star(i, 6) * 1.3) for i in range(24)]
+    polys = [p if p.is_valid else shapely.box(0, 0, 30, 12) for p in polys]
+    sound, n_sound = nest(polys, (300, 200), spacing=3, margin=4)
+    real = shapely.difference
+    snapped = []
+
+    def forgetting(a, b, grid_size=None, **kw):
+        if grid_size is None:
+            return a
+        snapped.append(1)
+        return real(a, b, grid_size=grid_size, **kw)
+
+    monkeypatch.setattr(shapely, "difference", forgetting)
+    broken, n_broken = nest(polys, (300, 200), spacing=3, margin=4)
+    assert snapped, "the snap-rounded re-solve never ran"
+    _check_layout(polys, broken, (300, 200), 3, 4)
+    assert n_broken == n_sound
+    assert [(p.sheet, p.angle) for p in broken] == [(p.sheet, p.angle) for p in sound]
+    np.testing.assert_allclose([p.offset for p in broken], [p.offset for p in sound], atol=1e-6)

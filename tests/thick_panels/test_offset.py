@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
 from fabkit.errors import InputError
+from tests.oracles import area_between, area_outside
 from thick_panels.offset import halfplane_offset, polygon_area, weighted_offset
 
 GOLDEN_QUAD = np.array([(0, 0), (100, 0), (120, 80), (10, 70)], dtype=float)
@@ -162,7 +163,7 @@ def test_convex_offset_is_the_intersection_of_shifted_half_planes(case, fraction
         return
     assert len(got) == 1
     a, b = Polygon(got[0]), Polygon(expected)
-    assert a.symmetric_difference(b).area <= 1e-7 * polygon_area(ring)
+    assert area_between(a, b) <= 1e-7 * polygon_area(ring)
 
 
 @st.composite
@@ -194,8 +195,8 @@ def test_nonconvex_offsets_nest_and_stay_inside(case, d1, d2):
     shallow = shapely.union_all([Polygon(p) for p in wave.polygons(lo)]) if wave.polygons(lo) else Polygon()
     deep = shapely.union_all([Polygon(p) for p in wave.polygons(hi)]) if wave.polygons(hi) else Polygon()
     tol = 1e-7 * sheet.area
-    assert deep.difference(shallow).area <= tol
-    assert shallow.difference(sheet).area <= tol
+    assert area_outside(deep, shallow) <= tol
+    assert area_outside(shallow, sheet) <= tol
 
 
 @settings(max_examples=30, deadline=None)
@@ -207,4 +208,4 @@ def test_unweighted_offset_lies_inside_the_euclidean_erosion(case, depth):
     wave = weighted_offset(ring, np.ones(len(ring)), depth)
     erosion = Polygon(ring).buffer(-depth, join_style="round", quad_segs=64)
     for p in wave.polygons(depth):
-        assert Polygon(p).difference(erosion).area <= 1e-4 * Polygon(ring).area
+        assert area_outside(Polygon(p), erosion) <= 1e-4 * Polygon(ring).area
