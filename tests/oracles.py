@@ -9,10 +9,14 @@ finer than any tolerance they test.
 
 from __future__ import annotations
 
+import numpy as np
 import shapely
 
 GRID_FRACTION = 1e-12
-"""Grid step of the snap-rounded overlay, as a fraction of the inputs' extent."""
+"""Grid step of the snap-rounded overlay, as a fraction of the largest coordinate.
+
+(Relative to the coordinates, not the extent: a grid far below a coordinate's
+rounding would overflow the snap-rounder's exact range.)"""
 
 
 def _grid(*geoms: shapely.Geometry) -> float:
@@ -20,14 +24,16 @@ def _grid(*geoms: shapely.Geometry) -> float:
     if not shown:
         return GRID_FRACTION
     x0, y0, x1, y1 = shapely.total_bounds(shown)
-    return GRID_FRACTION * max(x1 - x0, y1 - y0, 1.0)
+    return GRID_FRACTION * max(abs(x0), abs(y0), abs(x1), abs(y1), 1.0)
 
 
 def area_outside(a: shapely.Geometry, b: shapely.Geometry) -> float:
     """Area of ``a`` not covered by ``b`` (snap-rounded overlay)."""
-    return float(shapely.difference(a, b, grid_size=_grid(a, b)).area)
+    with np.errstate(divide="ignore", invalid="ignore"):  # GEOS's own flags on slivers
+        return float(shapely.difference(a, b, grid_size=_grid(a, b)).area)
 
 
 def area_between(a: shapely.Geometry, b: shapely.Geometry) -> float:
     """Area of the symmetric difference of ``a`` and ``b`` (snap-rounded overlay)."""
-    return float(shapely.symmetric_difference(a, b, grid_size=_grid(a, b)).area)
+    with np.errstate(divide="ignore", invalid="ignore"):  # GEOS's own flags on slivers
+        return float(shapely.symmetric_difference(a, b, grid_size=_grid(a, b)).area)

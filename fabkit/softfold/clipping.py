@@ -104,6 +104,9 @@ def _clip_half_plane(poly: NDArray, f: NDArray, count: NDArray) -> tuple[NDArray
     return np.take_along_axis(out, order[:, :width, None], axis=1), count
 
 
+SNAP_FRACTION = 1e-14
+"""Grid of the snap-rounded fallback overlay, as a fraction of the largest coordinate (about 45 ulps)."""
+
 CLIP_TIE = 1e-12
 """Boundary pieces shorter than this fraction of their edge, and crossings closer than this
 (in units of a triangle side) along a triangle's boundary, count as one point."""
@@ -213,7 +216,11 @@ def clip_to_polygons(tri: NDArray[np.float64], owner: NDArray[np.int64], regions
     moments[whole] = _shoelace(local[whole], np.roll(local[whole], -1, axis=1)).sum(axis=1)
     rest = np.flatnonzero(unsettled)
     if len(rest):
-        pieces = shapely.intersection(shapely.polygons(tri[rest]), regions[owner[rest]])
+        # the undecided triangles are the near-degenerate ones, where GEOS's floating overlay can
+        # silently fail (coincident edges): overlay them snap-rounded, on a grid far below rounding
+        hosts = regions[owner[rest]]
+        grid = SNAP_FRACTION * max(float(np.abs(tri[rest]).max()), float(np.abs(shapely.bounds(hosts)).max()), 1e-300)
+        pieces = shapely.intersection(shapely.polygons(tri[rest]), hosts, grid_size=grid)
         area = shapely.area(pieces)
         solid = area > 0
         centre = np.zeros((len(rest), 2))

@@ -274,6 +274,24 @@ class TestPolygonClipping:
         assert np.abs(area - want).max() < 1e-16
         assert area.sum() == pytest.approx(shapely.area(shapely.intersection(region, shapely.box(0, 0, 1, 1))), abs=1e-15)
 
+    @pytest.mark.parametrize("shift", [0.0, 1e4])
+    def test_a_region_inside_one_triangle_goes_to_the_snap_rounded_overlay(self, shift, monkeypatch):
+        # no boundary crosses the triangle, yet its centroid is outside the region: GEOS clips it,
+        # snap-rounded; by hand, a unit square inside the triangle: area 1, centroid its centre
+        real, grids = shapely.intersection, []
+
+        def recording(a, b, grid_size=None, **kw):
+            grids.append(grid_size)
+            return real(a, b, grid_size=grid_size, **kw)
+
+        monkeypatch.setattr(shapely, "intersection", recording)
+        tri = np.array([[[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]]]) + shift
+        square = shapely.box(1 + shift, 1 + shift, 2 + shift, 2 + shift)
+        area, centre = clip_to_polygons(tri, np.zeros(1, dtype=np.int64), np.array([square]))
+        assert grids and all(g is not None and 0 < g < 1e-6 for g in grids)
+        assert area[0] == pytest.approx(1.0, rel=1e-9)
+        np.testing.assert_allclose(centre[0], [1.5 + shift, 1.5 + shift], rtol=0, atol=1e-9 * (1 + shift))
+
     def test_touching_at_a_corner_is_inside_or_outside_as_the_triangle_is(self):
         square = np.array([shapely.box(0, 0, 1, 1)])
         inside = ccw(np.array([[[0.2, 0.0], [0.2, 0.5], [0.0, 0.2]]]))  # two corners on the boundary
