@@ -17,6 +17,17 @@ from numpy.typing import ArrayLike, NDArray
 EPS = 1e-9
 """Relative tolerance (times the polygon's size) for lengths and cross products."""
 
+SNAP_GRID = 1e-9
+"""Grid (mm) of snap-rounded overlays (``grid_size``).
+
+GEOS's floating-point overlay can return a wrong result without raising when
+edges coincide to within rounding (a polygon inside another along one of its
+edges came back whole from a difference, empty from an intersection); snap
+rounding is fully robust. 1e-9 mm is far below every tolerance here and far
+above rounding at sheet sizes (10 m is 1e13 grid steps, within a double's
+exact range).
+"""
+
 
 def signed_area(points: ArrayLike) -> float:
     """Shoelace area of a ring (N, 2): positive when counter-clockwise."""

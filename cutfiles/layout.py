@@ -30,7 +30,7 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from cutfiles.geometry import ring
+from cutfiles.geometry import SNAP_GRID, ring
 from cutfiles.marks import (
     circle_polygon,
     fit_text,
@@ -427,9 +427,16 @@ def _legend(style: str) -> tuple[str, ...]:
 
 # ------------------------------------------------------------ hinge layer
 def sheet_outline(cp: CreasePattern) -> shapely.Geometry:
-    """The flat sheet as one (multi)polygon: the union of its faces."""
-    faces = [shapely.Polygon(cp.vertices_coords[f]) for f in cp.faces_list]
-    return shapely.union_all(faces)
+    """The flat sheet as one (multi)polygon: the union of its faces (snap-rounded, see SNAP_GRID)."""
+    faces = np.array([shapely.Polygon(cp.vertices_coords[f]) for f in cp.faces_list], dtype=object)
+    outline = shapely.union_all(faces, grid_size=SNAP_GRID)
+    want = float(shapely.area(faces).sum())
+    if abs(outline.area - want) > 1e-9 * want + SNAP_GRID * outline.length:  # faces overlap, or GEOS failed
+        raise InputError(
+            f"the union of the {len(faces)} faces has area {outline.area:.6g} mm^2, their areas add up to "
+            f"{want:.6g} mm^2: faces overlap; run `fabkit check` on the crease pattern"
+        )
+    return outline
 
 
 def hinge_layer(

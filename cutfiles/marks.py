@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from cutfiles.geometry import edge_frames, rotation
+from cutfiles.geometry import SNAP_GRID, edge_frames, rotation
 
 FONT_SIZE = 100.0  # glyphs are flattened at this size, then scaled
 CAP_HEIGHT = 0.729  # DejaVu Sans cap height / em (1493 / 2048)
@@ -174,7 +174,7 @@ def registration_points(polygons: Sequence[shapely.Polygon], clearance: float) -
     """
     common = polygons[0]
     for p in polygons[1:]:
-        common = common.intersection(p)
+        common = shapely.intersection(common, p, grid_size=SNAP_GRID)
     inner = common.buffer(-clearance, join_style="mitre")
     if inner.is_empty:
         return np.zeros((0, 2))

@@ -53,7 +53,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from cutfiles.geometry import convex_pieces, ring, rotation, shape_key
+from cutfiles.geometry import SNAP_GRID, convex_pieces, ring, rotation, shape_key
 from fabkit.errors import InputError
 
 QUARTER_TURNS = (0.0, 90.0, 180.0, 270.0)
@@ -68,7 +68,6 @@ MITRE_LIMIT = 10.0
 """Mitre limit of the spacing offset: sharper corners are bevelled (still >= spacing away)."""
 
 _TOL = 1e-7  # mm
-_GRID = 1e-9  # mm, grid of the snap-rounded overlays (far below _TOL, far above rounding at sheet sizes)
 _QUAD_SEGS = 4
 _CHORD = float(np.cos(np.pi / (4 * _QUAD_SEGS)))  # GEOS arcs are chords: radius x this at their middles
 _MANY = 16  # trials with more NFPs than this take one union instead of successive differences
@@ -131,7 +130,7 @@ class _SheetState:
         hit = (b[:, 0] < x1) & (b[:, 2] > x0) & (b[:, 1] < y1) & (b[:, 3] > y0)
         keep = [g for g, h in zip(self.free, hit) if not h]
         cut = shapely.difference(
-            np.array([g for g, h in zip(self.free, hit) if h], dtype=object), footprint, grid_size=_GRID
+            np.array([g for g, h in zip(self.free, hit) if h], dtype=object), footprint, grid_size=SNAP_GRID
         )
         for part in shapely.get_parts(cut):
             if isinstance(part, shapely.Polygon) and part.area > 1e-3:
@@ -370,7 +369,7 @@ class Nester:
             checked[k] = True
             points[k] = bottom_left_points(
                 trials[k][2][None], state.pieces, [np.arange(len(state.pieces))], [cand.pieces], piece_bounds,
-                grid_size=_GRID,
+                grid_size=SNAP_GRID,
             )[0]
 
     def _overlaps_placed(self, state: _SheetState, cand: _Candidate, origin: NDArray) -> bool:

@@ -354,6 +354,22 @@ def test_hinge_layer_is_the_sheet_outline_grown_by_its_margin(plywood_job):
     np.testing.assert_allclose(outline.points.max(axis=0), np.array(hinge.size) - 10.0, atol=1e-9)
 
 
+def test_sheet_outline_is_the_sheet_and_a_wrong_union_is_refused(monkeypatch):
+    # a 3 x 4 Miura is a 3a x 4b parallelogram strip: the outline has the faces' total area, no holes
+    from cutfiles.layout import sheet_outline
+
+    cp = miura(3, 4, a=20, b=15, angle=60)
+    outline = sheet_outline(cp)
+    faces = sum(shapely.Polygon(cp.vertices_coords[f]).area for f in cp.faces_list)
+    assert outline.geom_type == "Polygon" and not outline.interiors
+    assert outline.area == pytest.approx(faces, rel=1e-9)  # snap rounding moves vertices by < 1e-9 mm
+    # the overlay dropping a face (as GEOS's floating overlay can, silently) must not reach a cut line
+    real = shapely.union_all
+    monkeypatch.setattr(shapely, "union_all", lambda geoms, **kw: real(geoms[1:], **kw))
+    with pytest.raises(InputError, match="faces overlap"):
+        sheet_outline(cp)
+
+
 def test_dxf_entities_changed_after_creation_are_written_as_changed(tmp_path):
     # the writer caches the text around each polyline's vertices: an attribute set later must show
     import ezdxf
