@@ -140,7 +140,7 @@ def check(
     angle_tolerance: float = typer.Option(0.01, "--angle-tol", help="Angle tolerance, degrees."),
     relative_tolerance: float = typer.Option(1e-6, "--rel-tol", help="Planarity / isometry tolerance, relative."),
     rigid_dof: Optional[bool] = typer.Option(
-        None, "--dof/--no-dof", help="Rigid DOF of a folded state (rank of C) [default: when the SVD is cheap]."
+        None, "--dof/--no-dof", help="Rigid DOF of a folded state (rank of C) [default: up to 50,000 columns]."
     ),
 ) -> None:
     """Check Kawasaki, Maekawa, developability, (folded) planarity and isometry, DOF.
@@ -176,21 +176,23 @@ def check(
 def _rigid_dof(state: Any, force: bool = False) -> dict[str, Any]:
     """Infinitesimal DOF of a folded state: columns of C less its numerical rank.
 
-    Without ``force`` only where a dense SVD of C is cheap (E_in or 3 V_in at
-    most ``fabkit.rigid.analysis.DENSE_LIMIT``).
+    Without ``force`` only where it is cheap: E_in or 3 V_in at most
+    ``fabkit.rigid.analysis.CHECK_LIMIT``, and (beyond the dense SVD) at most
+    ``CHECK_NULLITY`` degrees of freedom, which keeps a refusal under a second.
     """
     from fabkit.errors import FabkitError as _Error
     from fabkit.rigid import dof
-    from fabkit.rigid.analysis import DENSE_LIMIT
+    from fabkit.rigid.analysis import CHECK_LIMIT, CHECK_NULLITY, NULLITY_LIMIT
 
     cp = state.crease_pattern
     size = min(len(cp.interior_edges), 3 * len(cp.interior_vertices))
-    if size > DENSE_LIMIT and not force:
-        return {"dof": None, "reason": f"skipped: C is {size} wide (over {DENSE_LIMIT}); use --dof to compute it"}
+    if size > CHECK_LIMIT and not force:
+        return {"dof": None, "reason": f"skipped: C is {size} wide (over {CHECK_LIMIT}); use --dof to compute it"}
     try:
-        return {"dof": dof(state.crease_pattern, state), "tolerance": 1e-8}
+        return {"dof": dof(cp, state, limit=NULLITY_LIMIT if force else CHECK_NULLITY), "tolerance": 1e-8}
     except _Error as err:
-        return {"dof": None, "reason": str(err)}
+        more = "" if force else f"; use --dof to count up to {NULLITY_LIMIT}"
+        return {"dof": None, "reason": f"{err}{more}"}
 
 
 def _print_check_table(report: dict[str, Any]) -> None:

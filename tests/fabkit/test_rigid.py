@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from fabkit.errors import InputError, InvalidPattern, NotRigidlyFoldable
+from fabkit.errors import FabkitError, InputError, InvalidPattern, NotRigidlyFoldable
 from fabkit.model import CreasePattern
+from fabkit.patterns import miura
 from fabkit.patterns.vertex import single_vertex
 from fabkit.rigid import (
     closure_error,
@@ -31,8 +34,6 @@ from fabkit.rigid.generators import (
     tripod_shell,
     voss_vertex,
 )
-
-from fabkit.patterns import miura
 
 from .builders import valley_fold_square
 
@@ -437,12 +438,35 @@ def test_seams_are_validated():
         linkage(bad)
 
 
-def test_dof_by_lanczos_agrees_with_dense_svd(monkeypatch):
+@pytest.mark.parametrize("size", [6, 12])
+def test_dof_by_subspace_iteration_agrees_with_dense_svd(monkeypatch, size):
+    # flat: the first-order DOF E_in - 2 V_in (10 and 22 zero modes: one block of 16, then two)
     import fabkit.rigid.analysis as analysis
 
-    cp = miura(6, 6, a=20, b=20, angle=60)
+    cp = miura(size, size, a=20, b=20, angle=60)
     folded = fold(cp, 40).final
     flat = np.zeros(cp.num_edges)
     dense = (dof(cp, folded), dof(cp, flat))
-    monkeypatch.setattr(analysis, "DENSE_LIMIT", 10)
+    monkeypatch.setattr(analysis, "SPARSE_FROM", 10)
     assert (dof(cp, folded), dof(cp, flat)) == dense == (1, len(cp.interior_edges) - 2 * len(cp.interior_vertices))
+    assert dof(cp, flat, limit=8) == dense[1]  # the sparse count stops; the dense SVD answers
+    monkeypatch.setattr(analysis, "DENSE_LIMIT", 10)
+    with pytest.raises(FabkitError, match="more than 8 degrees of freedom"):
+        dof(cp, flat, limit=8)
+
+
+def test_sparse_nullity_counts_repeated_zero_singular_values():
+    # by hand: a diagonal with 40 zeros is 40 times singular (three blocks of 16); columns copied
+    # from a full-rank matrix add one null direction each; n - m > limit is refused at once
+    from fabkit.rigid.analysis import sparse_nullity
+
+    d = np.linspace(0.5, 2.0, 300)
+    d[::7][:40] = 0.0
+    assert sparse_nullity(sp.diags(d).tocsr()) == 40
+    rng = np.random.default_rng(3)
+    full = sp.random(400, 250, density=0.02, random_state=rng) + sp.eye(400, 250)
+    copied = sp.hstack([full, full[:, :25] * 2.0]).tocsr()
+    dense = np.linalg.svd(copied.toarray(), compute_uv=False)
+    assert sparse_nullity(copied) == int(copied.shape[1] - (dense > 1e-8 * dense[0]).sum()) == 25
+    with pytest.raises(FabkitError, match="at least 30 degrees of freedom"):
+        sparse_nullity(sp.eye(10, 40).tocsr(), limit=20)
