@@ -312,16 +312,23 @@ def reference_item() -> Item:
     return Item("REF100", tuple(paths), shapely.Polygon(square), 0.0)
 
 
-def part_registration(part: Part, options: MarkOptions, kerf: float) -> NDArray[np.float64]:
-    """Two registration hole centres (2, 2) of a part in the flat-sheet frame, or (0, 2).
+def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float) -> NDArray[np.float64]:
+    """Two registration hole centres (2, 2) shared by the plies of one panel, flat-sheet frame; or (0, 2).
 
-    The holes keep clear of the band along the edges where hinge labels go;
-    in a part too small for that they only keep clear of the edges.
+    The holes lie in the plies' common region, so that one pin goes through
+    every ply and the hinge layer at once (holes chosen ply by ply sat up to
+    9.5 mm apart on a Miura panel, and overlapped in the hinge layer). They
+    keep clear of the band along the edges where hinge labels go; in a panel
+    too small for that they only keep clear of the edges. Their centres are at
+    least two diameters apart (one diameter of material between them), or
+    there are none: close or overlapping holes fix no rotation.
     """
+    polygons = [p.polygon for p in plies]
     tight = options.hole_diameter / 2 + options.edge_gap + kerf
     roomy = tight + 1.5 * options.edge_gap + 1.05 * options.label_height
-    points = registration_points([part.polygon], roomy)
-    return points if len(points) == 2 else registration_points([part.polygon], tight)
+    apart = 2.0 * options.hole_diameter
+    points = registration_points(polygons, roomy, apart)
+    return points if len(points) == 2 else registration_points(polygons, tight, apart)
 
 
 def layout_parts(
@@ -364,7 +371,14 @@ def layout_parts(
         raise InputError(f"need 0 <= kerf <= spacing and spacing > 0, got kerf {kerf:g} and spacing {spacing:g} mm")
     notes: list[str] = []
     laminated = material.laminated and options.registration
-    registration = {p.id: part_registration(p, options, kerf) if laminated else np.zeros((0, 2)) for p in parts}
+    registration = {p.id: np.zeros((0, 2)) for p in parts}
+    if laminated:
+        panels: dict[int | str, list[Part]] = {}
+        for p in parts:  # the plies of a panel share their holes; a part of no panel has its own
+            panels.setdefault(p.panel if p.panel >= 0 else p.id, []).append(p)
+        for plies in panels.values():
+            points = panel_registration(plies, options, kerf)
+            registration.update({p.id: points for p in plies})
     notes += [f"{k}: too small for registration holes" for k, pts in registration.items() if laminated and len(pts) < 2]
     items = [part_item(p, kerf=kerf, registration=registration[p.id], options=options) for p in parts]
     order = list(np.argsort([-it.footprint.area for it in items], kind="stable"))

@@ -167,10 +167,13 @@ def long_axis_angle(polygon: shapely.Polygon) -> float:
     return 90.0 if np.isclose(a, -90.0) else a
 
 
-def registration_points(polygons: Sequence[shapely.Polygon], clearance: float) -> NDArray[np.float64]:
+def registration_points(
+    polygons: Sequence[shapely.Polygon], clearance: float, separation: float = 1e-6
+) -> NDArray[np.float64]:
     """Two points far apart, at least ``clearance`` inside every polygon; (2, 2), or (0, 2).
 
-    The two vertices furthest apart of the common region shrunk by ``clearance``.
+    The two vertices furthest apart of the common region shrunk by
+    ``clearance``; none when they are less than ``separation`` apart.
     """
     common = polygons[0]
     for p in polygons[1:]:
@@ -183,7 +186,7 @@ def registration_points(polygons: Sequence[shapely.Polygon], clearance: float) -
         return np.zeros((0, 2))
     d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
     i, j = np.unravel_index(np.argmax(d), d.shape)
-    if d[i, j] < 1e-6:
+    if d[i, j] < separation:
         return np.zeros((0, 2))
     first, second = sorted([pts[i], pts[j]], key=lambda p: (p[0], p[1]))
     return np.array([first, second])

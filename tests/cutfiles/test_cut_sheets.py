@@ -135,6 +135,14 @@ def test_registration_holes_line_up_through_plies_and_hinge_layer(plywood_job):
         for c in mine:  # the part's hole, back in the flat frame, is a hole of the hinge layer, inside the part
             assert np.linalg.norm(hinge_centres - c, axis=1).min() < 1e-6
             assert part.polygon.buffer(-1.5).contains(shapely.Point(c))
+    # one pin through both plies and the hinge layer: the plies of a panel share their two holes
+    by_panel: dict[int, list] = {}
+    for part in parts:
+        by_panel.setdefault(part.panel, []).append(np.array(sorted(map(tuple, holes[part.id]))))
+    assert all(len(v) == 2 for v in by_panel.values())
+    for top, bottom in by_panel.values():
+        np.testing.assert_allclose(top, bottom, rtol=0, atol=1e-6)
+    assert len(hinge_centres) == 2 * len(by_panel)
 
 
 def test_marks_lie_inside_their_parts(plywood_job):
@@ -388,3 +396,17 @@ def test_dxf_entities_changed_after_creation_are_written_as_changed(tmp_path):
     assert (back[0].dxf.color, back[0].closed) == (256, True)  # BYLAYER, as made
     assert (back[1].dxf.color, back[1].closed) == (3, False)
     np.testing.assert_array_equal(np.array(back[1].get_points("xy")), square + 20)
+
+
+def test_registration_points_by_hand():
+    # a 10 mm square shrunk by 2 mm is [2, 8]^2: its furthest vertices are a diagonal, 6 sqrt 2 apart;
+    # two plies offset by 1 mm share [1, 10] x [0, 10], shrunk: [3, 8] x [2, 8]
+    from cutfiles.marks import registration_points
+
+    square = shapely.box(0, 0, 10, 10)
+    got = registration_points([square], 2.0)
+    assert {tuple(p) for p in np.round(got, 9)} in ({(2.0, 2.0), (8.0, 8.0)}, {(2.0, 8.0), (8.0, 2.0)})
+    assert len(registration_points([square], 2.0, separation=8.4)) == 2
+    assert len(registration_points([square], 2.0, separation=8.5)) == 0  # closer than asked: none
+    shared = registration_points([square, shapely.box(1, 0, 11, 10)], 2.0)
+    assert shared[:, 0].min() == pytest.approx(3.0) and shared[:, 0].max() == pytest.approx(8.0)
