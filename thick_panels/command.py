@@ -14,7 +14,7 @@ from typing import Iterator, Union
 
 import numpy as np
 
-from fabkit.errors import InputError
+from fabkit.errors import InputError, NotRigidlyFoldable
 from fabkit.model import CreasePattern, Motion, fold_percent
 
 PathLike = Union[str, os.PathLike]
@@ -34,7 +34,18 @@ def motion_to_percent(source: CreasePattern | Motion, percent: float, frames: in
             from fabkit.rigid import fold
         except ImportError as err:  # pragma: no cover - the solver ships with fabkit
             raise InputError("folding a crease pattern needs fabkit.rigid; give a folded FOLD instead") from err
-        return fold(source, percent=percent, frames=frames, rigid_facets=True)
+        try:
+            return fold(source, percent=percent, frames=frames, rigid_facets=True)
+        except NotRigidlyFoldable as err:
+            facets = int((source.edges_assignment == "F").sum())
+            if not facets:
+                raise
+            raise NotRigidlyFoldable(
+                f"{err}; panels are rigid, so its {facets} facet (F) edges stay flat: this pattern folds only "
+                "if its facets bend (`fabkit fold` lets them)",
+                percent=err.percent,
+                vertex=err.vertex,
+            ) from err
     percents = np.asarray(source.percents, dtype=float)
     if not np.isfinite(percents).all():
         percents = fold_percent(np.asarray(source.edges_foldAngle), source.crease_pattern.edges_foldAngle)

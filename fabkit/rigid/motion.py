@@ -258,6 +258,32 @@ def _closed_start(prob: _Problem) -> NDArray[np.float64]:
     return x
 
 
+def crossing_lines_hint(cp: CreasePattern, vertex: int) -> str:
+    """Why a flat vertex of two straight crease lines cannot fold as assigned, or "".
+
+    From the flat sheet such a rigid vertex folds along one line only, with one
+    fold angle along it; where the assignment changes along both lines (the
+    eggbox), no motion toward the targets leaves the flat sheet.
+    """
+    fans = cp.vertex_fans
+    part = fans.of(vertex)
+    sectors, edges = fans.sector_angles[part], fans.edges[part]
+    if len(edges) != 4 or not np.allclose(sectors[:2].sum(), np.pi, atol=1e-9) or not np.allclose(
+        sectors[1:3].sum(), np.pi, atol=1e-9
+    ):
+        return ""
+    kinds = cp.edges_assignment[edges]
+    if kinds[0] == kinds[2] or kinds[1] == kinds[3]:
+        return ""
+    angles = ", ".join(f"{np.degrees(a):.4g}" for a in sectors)
+    return (
+        f" (vertex {vertex} is two straight crease lines crossing, sectors {angles} deg: from the flat sheet "
+        f"a rigid vertex folds along one line only, with one assignment along it, and here both lines change "
+        f"assignment ({kinds[0]} {kinds[2]}, {kinds[1]} {kinds[3]}); this pattern's motion does not pass "
+        "through the flat sheet)"
+    )
+
+
 def _blocking_vertex(prob: _Problem, solver: GramSolver, x: NDArray, crease: int | None) -> int | None:
     """The interior vertex whose constraint resists the drive most (optionally at a crease)."""
     lk = prob.lk
@@ -359,10 +385,11 @@ def _trace(
                 solver = GramSolver(solver.J)
                 continue
             vertex = _blocking_vertex(prob, solver, x, None)
+            hint = crossing_lines_hint(prob.cp, vertex) if vertex is not None and p <= 1e-9 else ""
             raise NotRigidlyFoldable(
                 f"no rigid motion toward the targets from {max(p, 0.0) + 0.0:.4g}%: "
                 f"the constraint at vertex {vertex} "
-                "absorbs the whole drive",
+                f"absorbs the whole drive{hint}",
                 percent=p,
                 vertex=vertex,
             )

@@ -470,3 +470,17 @@ def test_sparse_nullity_counts_repeated_zero_singular_values():
     assert sparse_nullity(copied) == int(copied.shape[1] - (dense > 1e-8 * dense[0]).sum()) == 25
     with pytest.raises(FabkitError, match="at least 30 degrees of freedom"):
         sparse_nullity(sp.eye(10, 40).tocsr(), limit=20)
+
+
+def test_the_eggbox_cannot_leave_the_flat_sheet_and_is_told_why():
+    # its vertices are two straight lines crossing (60, 120, 60, 120 deg) with M and V along each:
+    # from flat a rigid vertex of two lines folds one line only, one assignment along it
+    from fabkit.patterns import eggbox
+    from fabkit.rigid.motion import crossing_lines_hint
+
+    cp = eggbox(3, 3, angle=60)
+    with pytest.raises(NotRigidlyFoldable, match="two straight crease lines crossing, sectors .*does not pass through"):
+        fold(cp, 50)
+    miura_cp = miura(3, 3, a=20, b=20, angle=60)  # one straight line, one zigzag: no hint
+    assert all(crossing_lines_hint(miura_cp, int(v)) == "" for v in miura_cp.interior_vertices)
+    assert all(crossing_lines_hint(cp, int(v)) for v in cp.interior_vertices)

@@ -218,3 +218,19 @@ def test_rigid_solver_miura_is_free_exactly_up_to_its_trim_range():
     )
     # trimmed for 70%: free up to there, colliding (at the trimmed hinges) just beyond
     assert 69.9 <= found.percent <= 70.0 + 1e-6 and found.colliding <= 70.2
+
+
+def test_a_pattern_whose_facets_must_bend_is_refused_by_name():
+    # the Origami Simulator hypar folds only by bending its triangulated facets: rigid panels
+    # cannot follow, and the refusal says so (fabkit fold, with F edges free, folds it)
+    from pathlib import Path
+
+    from fabkit.errors import NotRigidlyFoldable
+    from fabkit.io import read
+    from fabkit.rigid import fold
+    from thick_panels.command import motion_to_percent
+
+    cp = read(Path(__file__).parents[1] / "data" / "svg" / "origami_simulator" / "hypar.svg")
+    assert fold(cp, percent=50.0, frames=1).percents[-1] == pytest.approx(50.0)
+    with pytest.raises(NotRigidlyFoldable, match=r"its 16 facet \(F\) edges stay flat"):
+        motion_to_percent(cp, 50.0)
