@@ -110,12 +110,12 @@ def sparse_nullity(J: sp.spmatrix, tol: float = 1e-8, *, limit: int = NULLITY_LI
     space of dimension ``d < b``, multiplicities and all, in a few steps
     (Lanczos finds one copy of a repeated eigenvalue at a time, and crawled
     for minutes through the flat Miura's 298 zero modes). Null vectors found
-    are locked and the next, larger block is kept orthogonal to them. The
+    are locked and the next block is kept orthogonal to them. The
     count is taken on singular values of ``J X`` (``X`` orthonormal), not on
     eigenvalues of ``J^T J``, whose rounding (``eps ||J||^2``) exceeds
     ``(tol ||J||)^2``. The first block is ``n - m + BLOCK`` wide (``d >= n - m``),
     the next ones ``BLOCK`` (wider ones overshoot: 2.0 s against 0.5 s for the
-    flat 70 x 70 Miura's 138)
+    flat 70 x 70 Miura's 138).
 
     Raises:
         FabkitError: more than ``limit`` null directions.
@@ -143,7 +143,9 @@ def sparse_nullity(J: sp.spmatrix, tol: float = 1e-8, *, limit: int = NULLITY_LI
             Y = lu.solve(Y)
             Y -= locked @ (locked.T @ Y)
             Y = np.linalg.qr(Y)[0]
-            _, sigma, vt = np.linalg.svd(J @ Y, full_matrices=False)
+            # vt (b, b) rows by decreasing sigma; a J @ Y with fewer rows than columns has b - m zeros more
+            _, sigma, vt = np.linalg.svd(J @ Y, full_matrices=m < b)
+            sigma = np.concatenate([sigma, np.zeros(b - len(sigma))])
             counts.append(int((sigma <= tol * scale).sum()))
             if len(counts) >= 2 and counts[-1] == counts[-2]:
                 break

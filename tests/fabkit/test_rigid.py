@@ -468,6 +468,8 @@ def test_sparse_nullity_counts_repeated_zero_singular_values():
     copied = sp.hstack([full, full[:, :25] * 2.0]).tocsr()
     dense = np.linalg.svd(copied.toarray(), compute_uv=False)
     assert sparse_nullity(copied) == int(copied.shape[1] - (dense > 1e-8 * dense[0]).sum()) == 25
+    wide = sp.random(5, 30, density=0.5, random_state=rng).tocsr()  # fewer rows than the block
+    assert sparse_nullity(wide) == 25
     with pytest.raises(FabkitError, match="at least 30 degrees of freedom"):
         sparse_nullity(sp.eye(10, 40).tocsr(), limit=20)
 

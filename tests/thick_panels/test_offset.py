@@ -205,7 +205,13 @@ def test_unweighted_offset_lies_inside_the_euclidean_erosion(case, depth):
     if case is None:
         return
     ring, _ = case
+    # inside the erosion: every point at least ``depth`` from the sheet's boundary. The nearest
+    # boundary point of an interior point is reached across the offset's own boundary, so the
+    # exact ring-to-ring distance decides it. (GEOS's negative buffer is no oracle: it came back
+    # empty at 2.2 mm for a hexagon whose inscribed circle has radius 2.53 mm.)
     wave = weighted_offset(ring, np.ones(len(ring)), depth)
-    erosion = Polygon(ring).buffer(-depth, join_style="round", quad_segs=64)
+    sheet = Polygon(ring)
     for p in wave.polygons(depth):
-        assert area_outside(Polygon(p), erosion) <= 1e-4 * Polygon(ring).area
+        offset = Polygon(p)
+        assert sheet.contains(shapely.Point(p[0]))
+        assert shapely.distance(offset.exterior, sheet.exterior) >= depth * (1 - 1e-9)
