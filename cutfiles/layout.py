@@ -313,22 +313,32 @@ def reference_item() -> Item:
 
 
 def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float) -> NDArray[np.float64]:
-    """Two registration hole centres (2, 2) shared by the plies of one panel, flat-sheet frame; or (0, 2).
+    """Registration hole centres (k, 2), k = 2, 1 or 0, shared by the plies of one panel (flat-sheet frame).
 
     The holes lie in the plies' common region, so that one pin goes through
     every ply and the hinge layer at once (holes chosen ply by ply sat up to
     9.5 mm apart on a Miura panel, and overlapped in the hinge layer). They
     keep clear of the band along the edges where hinge labels go; in a panel
-    too small for that they only keep clear of the edges. Their centres are at
-    least two diameters apart (one diameter of material between them), or
-    there are none: close or overlapping holes fix no rotation.
+    too small for that they only keep clear of the edges, and keep
+    ``edge_gap`` of material between them. A panel too small for two gets
+    one, at the centre of its largest inscribed circle (a pin then fixes its
+    place, not its turn).
     """
     polygons = [p.polygon for p in plies]
     tight = options.hole_diameter / 2 + options.edge_gap + kerf
     roomy = tight + 1.5 * options.edge_gap + 1.05 * options.label_height
-    apart = 2.0 * options.hole_diameter
-    points = registration_points(polygons, roomy, apart)
-    return points if len(points) == 2 else registration_points(polygons, tight, apart)
+    apart = options.hole_diameter + options.edge_gap
+    for clearance in (roomy, tight):
+        points = registration_points(polygons, clearance, apart)
+        if len(points) == 2:
+            return points
+    common = polygons[0]
+    for p in polygons[1:]:
+        common = shapely.intersection(common, p, grid_size=SNAP_GRID)
+    if common.is_empty or common.geom_type != "Polygon":
+        return np.zeros((0, 2))
+    centre, edge = shapely.get_coordinates(shapely.maximum_inscribed_circle(common, 0.01))
+    return centre[None] if np.hypot(*(edge - centre)) >= tight else np.zeros((0, 2))
 
 
 def layout_parts(
@@ -379,7 +389,10 @@ def layout_parts(
         for plies in panels.values():
             points = panel_registration(plies, options, kerf)
             registration.update({p.id: points for p in plies})
-    notes += [f"{k}: too small for registration holes" for k, pts in registration.items() if laminated and len(pts) < 2]
+    if laminated:
+        notes += [f"{k}: too small for registration holes" for k, pts in registration.items() if len(pts) == 0]
+        notes += [f"{k}: one registration hole only (its pin fixes the place, not the turn)"
+                  for k, pts in registration.items() if len(pts) == 1]
     items = [part_item(p, kerf=kerf, registration=registration[p.id], options=options) for p in parts]
     order = list(np.argsort([-it.footprint.area for it in items], kind="stable"))
     if options.reference_square:

@@ -410,3 +410,27 @@ def test_registration_points_by_hand():
     assert len(registration_points([square], 2.0, separation=8.5)) == 0  # closer than asked: none
     shared = registration_points([square, shapely.box(1, 0, 11, 10)], 2.0)
     assert shared[:, 0].min() == pytest.approx(3.0) and shared[:, 0].max() == pytest.approx(8.0)
+
+
+def test_panel_registration_two_shared_holes_then_one_then_none():
+    # equilateral triangles of inradius r: holes keep 3/2 + 1 mm (radius + edge gap, no kerf) from
+    # the edges, so the shrunk triangle has inradius r - 2.5 and side 2 sqrt 3 (r - 2.5); two holes
+    # (at its corners) need a side of 3 + 1 mm: r >= 2.5 + 4 / (2 sqrt 3) = 3.655 mm
+    from cutfiles.layout import MarkOptions, panel_registration
+    from cutfiles.parts import Part
+
+    def triangle(r, shift=0.0):
+        angles = np.radians([90.0, 210.0, 330.0])
+        return np.column_stack([2 * r * np.cos(angles) + shift, 2 * r * np.sin(angles)])
+
+    options = MarkOptions(label_height=0.0)
+    for r, count in ((3.8, 2), (3.5, 1), (2.4, 0)):
+        plies = [Part(f"P0{k}", triangle(r, 0.01 * k), ply=ply, panel=0) for k, ply in enumerate(("top", "bottom"))]
+        points = panel_registration(plies, options, kerf=0.0)
+        assert len(points) == count, (r, points)
+        for p in plies:  # every hole clears both plies' edges by radius + gap
+            assert all(p.polygon.exterior.distance(shapely.Point(c)) >= 2.5 - 1e-9 for c in points)
+        if count == 2:
+            assert np.linalg.norm(points[1] - points[0]) >= 4.0 - 1e-9
+        if count == 1:  # the incentre of the common region (the triangles are 0.01 mm apart)
+            np.testing.assert_allclose(points[0], [0.005, 0.0], atol=0.02)
