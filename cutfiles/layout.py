@@ -244,7 +244,9 @@ def part_marks(item: Item, options: MarkOptions, sheet_angle: float, notes: list
     label (neighbour id and M/V, reading with the part's interior above the
     text); the id goes, as large as fits, about the centre of the largest
     circle inscribed in what is left, turned to read upright on the sheet
-    (the part is placed at ``sheet_angle`` degrees).
+    (the part is placed at ``sheet_angle`` degrees). Where the labels leave
+    no room for the id, the id goes first and the labels take what is left:
+    a part without its id cannot be found on the assembly map.
     """
     part = item.part
     outline, holes, hinges = part.cut_frame()
@@ -253,7 +255,25 @@ def part_marks(item: Item, options: MarkOptions, sheet_angle: float, notes: list
     keep = [circle_polygon(c, options.hole_diameter / 2 + options.edge_gap) for c in part.to_cut_frame(item.registration)]
     if keep:
         region = region.difference(shapely.union_all(keep))
+    labels, rest, missing = _hinge_labels(part, outline, hinges, region, options)
+    mark = _id_mark(part, nominal, rest, options, sheet_angle)
+    if mark is None and labels:
+        mark = _id_mark(part, nominal, region, options, sheet_angle)
+        if mark is not None:
+            labels, _, missing = _hinge_labels(part, outline, hinges, region.difference(mark[1]), options)
+    notes += missing
+    if mark is None:
+        notes.append(f"{part.id}: too small for its id")
+        return tuple(labels)
+    return tuple(labels) + mark[0]
+
+
+def _hinge_labels(
+    part: Part, outline: NDArray, hinges: Sequence, region: shapely.Geometry, options: MarkOptions
+) -> tuple[list[Path], shapely.Geometry, list[str]]:
+    """The hinge labels that fit in ``region``, the region they leave, and notes on those that did not."""
     paths: list[Path] = []
+    notes: list[str] = []
     for k, hinge in enumerate(hinges):
         if hinge is None or region.is_empty:
             continue
@@ -268,20 +288,25 @@ def part_marks(item: Item, options: MarkOptions, sheet_angle: float, notes: list
         height, center, angle = place
         paths += [Path("LABEL", r, kind="text", owner=part.id) for r in text_outlines(text, height, center, angle)]
         region = region.difference(text_box(text, height, center, angle).buffer(options.edge_gap))
+    return paths, region, notes
+
+
+def _id_mark(
+    part: Part, nominal: shapely.Polygon, region: shapely.Geometry, options: MarkOptions, sheet_angle: float
+) -> tuple[tuple[Path, ...], shapely.Geometry] | None:
+    """The engraved id in ``region`` and its keep-out (its box grown by the edge gap), or None."""
     if region.is_empty:
-        notes.append(f"{part.id}: too small for its id")
-        return tuple(paths)
+        return None
     pole = shapely.get_coordinates(shapely.maximum_inscribed_circle(region, 0.05))[0]
     axis = long_axis_angle(nominal)
     fit = fit_text(region, part.id, pole, (axis, axis + 90.0, 0.0),
                    max_height=options.id_height, min_height=options.min_text_height)
     if fit is None:
-        notes.append(f"{part.id}: too small for its id")
-        return tuple(paths)
+        return None
     height, angle = fit
     angle = _upright(angle + sheet_angle) - sheet_angle  # a half turn keeps the box, so the fit holds
-    paths += [Path("ENGRAVE", r, kind="text", owner=part.id) for r in text_outlines(part.id, height, pole, angle)]
-    return tuple(paths)
+    paths = tuple(Path("ENGRAVE", r, kind="text", owner=part.id) for r in text_outlines(part.id, height, pole, angle))
+    return paths, text_box(part.id, height, pole, angle).buffer(options.edge_gap)
 
 
 def _short(neighbour: str, part: Part) -> str:
@@ -321,8 +346,9 @@ def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float)
     keep clear of the band along the edges where hinge labels go; in a panel
     too small for that they only keep clear of the edges, and keep
     ``edge_gap`` of material between them. A panel too small for two gets
-    one, at the centre of its largest inscribed circle (a pin then fixes its
-    place, not its turn).
+    one (a pin then fixes its place, not its turn), as far from the centre of
+    its largest inscribed circle as the clearance allows: the centre is where
+    its id goes.
     """
     polygons = [p.polygon for p in plies]
     tight = options.hole_diameter / 2 + options.edge_gap + kerf
@@ -335,10 +361,12 @@ def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float)
     common = polygons[0]
     for p in polygons[1:]:
         common = shapely.intersection(common, p, grid_size=SNAP_GRID)
-    if common.is_empty or common.geom_type != "Polygon":
+    inner = common.buffer(-tight, join_style="mitre") if not common.is_empty else common
+    if inner.is_empty:
         return np.zeros((0, 2))
-    centre, edge = shapely.get_coordinates(shapely.maximum_inscribed_circle(common, 0.01))
-    return centre[None] if np.hypot(*(edge - centre)) >= tight else np.zeros((0, 2))
+    centre = shapely.get_coordinates(shapely.maximum_inscribed_circle(common, 0.01))[0]
+    corners = shapely.get_coordinates(inner)
+    return corners[np.argmax(np.hypot(*(corners - centre).T))][None]
 
 
 def layout_parts(

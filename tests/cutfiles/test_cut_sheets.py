@@ -432,5 +432,29 @@ def test_panel_registration_two_shared_holes_then_one_then_none():
             assert all(p.polygon.exterior.distance(shapely.Point(c)) >= 2.5 - 1e-9 for c in points)
         if count == 2:
             assert np.linalg.norm(points[1] - points[0]) >= 4.0 - 1e-9
-        if count == 1:  # the incentre of the common region (the triangles are 0.01 mm apart)
-            np.testing.assert_allclose(points[0], [0.005, 0.0], atol=0.02)
+        if count == 1:  # a corner of the shrunk common region, off the centre where the id goes
+            assert np.hypot(*(points[0] - [0.005, 0.0])) > 1.0
+
+
+def test_a_small_part_keeps_its_id_before_its_hinge_labels():
+    # an equilateral triangle of inradius 4.5 mm with three hinge edges: the first label takes the
+    # room the id needs, so the id goes first; the part is named, the labels left out are noted
+    import cutfiles.layout as lay
+    from cutfiles.parts import Part
+
+    a = np.radians([90.0, 210.0, 330.0])
+    part = Part("P123T", np.column_stack([9.0 * np.cos(a), 9.0 * np.sin(a)]),
+                hinge_edges=(("P124T", "M"), ("P125T", "V"), ("P126T", "M")), ply="top", panel=0)
+    options = lay.MarkOptions()
+    item = lay.part_item(part, kerf=0.0, registration=np.zeros((0, 2)), options=options)
+    outline, holes, hinges = part.cut_frame()
+    region = shapely.Polygon(outline, holes).buffer(-options.edge_gap, join_style="mitre")
+    labels, rest, _ = lay._hinge_labels(part, outline, hinges, region, options)
+    assert labels and lay._id_mark(part, shapely.Polygon(outline), rest, options, 0.0) is None  # labels first: no id
+    notes: list[str] = []
+    paths = lay.part_marks(item, options, 0.0, notes)
+    engraved = [p for p in paths if p.layer == "ENGRAVE"]
+    assert engraved and not any("its id" in n for n in notes)
+    assert any("no room for the hinge label" in n for n in notes)
+    ids = shapely.union_all([shapely.Polygon(p.points) for p in engraved]).buffer(options.edge_gap * 0.99)
+    assert not any(ids.intersects(shapely.Polygon(p.points)) for p in paths if p.layer == "LABEL")
