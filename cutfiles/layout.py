@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from cutfiles.geometry import SNAP_GRID, ring
 from cutfiles.marks import (
     circle_polygon,
+    common_region,
     fit_text,
     hinge_label_place,
     long_axis_angle,
@@ -358,9 +359,7 @@ def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float)
         points = registration_points(polygons, clearance, apart)
         if len(points) == 2:
             return points
-    common = polygons[0]
-    for p in polygons[1:]:
-        common = shapely.intersection(common, p, grid_size=SNAP_GRID)
+    common = common_region(polygons)
     inner = common.buffer(-tight, join_style="mitre") if not common.is_empty else common
     if inner.is_empty:
         return np.zeros((0, 2))

@@ -167,6 +167,14 @@ def long_axis_angle(polygon: shapely.Polygon) -> float:
     return 90.0 if np.isclose(a, -90.0) else a
 
 
+def common_region(polygons: Sequence[shapely.Polygon]) -> shapely.Geometry:
+    """The region inside every polygon (snap-rounded intersection, see ``SNAP_GRID``)."""
+    common = polygons[0]
+    for p in polygons[1:]:
+        common = shapely.intersection(common, p, grid_size=SNAP_GRID)
+    return common
+
+
 def registration_points(
     polygons: Sequence[shapely.Polygon], clearance: float, separation: float = 1e-6
 ) -> NDArray[np.float64]:
@@ -175,10 +183,7 @@ def registration_points(
     The two vertices furthest apart of the common region shrunk by
     ``clearance``; none when they are less than ``separation`` apart.
     """
-    common = polygons[0]
-    for p in polygons[1:]:
-        common = shapely.intersection(common, p, grid_size=SNAP_GRID)
-    inner = common.buffer(-clearance, join_style="mitre")
+    inner = common_region(polygons).buffer(-clearance, join_style="mitre")
     if inner.is_empty:
         return np.zeros((0, 2))
     pts = shapely.get_coordinates(inner)
