@@ -416,7 +416,6 @@ def layout_parts(
         for plies in panels.values():
             points = panel_registration(plies, options, kerf)
             registration.update({p.id: points for p in plies})
-    if laminated:
         notes += [f"{k}: too small for registration holes" for k, pts in registration.items() if len(pts) == 0]
         notes += [f"{k}: one registration hole only (its pin fixes the place, not the turn)"
                   for k, pts in registration.items() if len(pts) == 1]
