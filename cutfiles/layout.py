@@ -347,9 +347,8 @@ def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float)
     keep clear of the band along the edges where hinge labels go; in a panel
     too small for that they only keep clear of the edges, and keep
     ``edge_gap`` of material between them. A panel too small for two gets
-    one (a pin then fixes its place, not its turn), as far from the centre of
-    its largest inscribed circle as the clearance allows: the centre is where
-    its id goes.
+    one (a pin then fixes its place, not its turn), as far from the centre
+    as the clearance allows: the centre is where its id goes.
     """
     polygons = [p.polygon for p in plies]
     tight = options.hole_diameter / 2 + options.edge_gap + kerf
@@ -363,7 +362,7 @@ def panel_registration(plies: Sequence[Part], options: MarkOptions, kerf: float)
     inner = common.buffer(-tight, join_style="mitre") if not common.is_empty else common
     if inner.is_empty:
         return np.zeros((0, 2))
-    centre = shapely.get_coordinates(shapely.maximum_inscribed_circle(common, 0.01))[0]
+    centre = shapely.get_coordinates(shapely.centroid(inner))[0]  # (inner is polygonal, common may not be)
     corners = shapely.get_coordinates(inner)
     return corners[np.argmax(np.hypot(*(corners - centre).T))][None]
 
