@@ -2,8 +2,8 @@
 
 ``make test`` (and CI) use the ``deterministic`` profile, so a landing never
 depends on which random examples a run happened to draw, nor on how fast the
-machine is. To hunt for new
-failures, run with random examples and more of them::
+machine is. To hunt for new failures, draw random examples (500 where a test
+does not set its own count)::
 
     HYPOTHESIS_PROFILE=explore .venv/bin/python -m pytest -q -n 2
 """
