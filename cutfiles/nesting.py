@@ -360,7 +360,7 @@ class Nester:
             bottom = np.array([candidates[trials[k][0]].bounds[1] for k in feasible]) + points[feasible, 1]
             k = feasible[np.lexsort((np.round(bottom, 6), np.round(left, 6)))[0]]
             cand = candidates[trials[k][0]]
-            if not self._overlaps_placed(state, cand, points[k]):
+            if not self._overlaps_placed(state, piece_bounds, cand, points[k]):
                 return cand, points[k]
             if checked[k]:  # wrong even snap-rounded: give the trial up
                 points[k] = np.nan
@@ -372,12 +372,14 @@ class Nester:
                 grid_size=SNAP_GRID,
             )[0]
 
-    def _overlaps_placed(self, state: _SheetState, cand: _Candidate, origin: NDArray) -> bool:
-        """Whether ``cand`` at ``origin`` overlaps a placed piece by more than ``_TOL``; exact, no GEOS."""
+    def _overlaps_placed(self, state: _SheetState, b: NDArray, cand: _Candidate, origin: NDArray) -> bool:
+        """Whether ``cand`` at ``origin`` overlaps a placed piece (boxes ``b`` (P, 4)) by more than ``_TOL``.
+
+        Exact, no GEOS: the origin against the convex NFPs of the pieces whose boxes meet.
+        """
         if not state.pieces:
             return False
         box = np.asarray(cand.bounds) + np.tile(origin, 2)
-        b = np.array(state.piece_bounds).reshape(-1, 4)
         near = np.flatnonzero(
             (b[:, 0] < box[2] - _TOL) & (b[:, 2] > box[0] + _TOL) & (b[:, 1] < box[3] - _TOL) & (b[:, 3] > box[1] + _TOL)
         )

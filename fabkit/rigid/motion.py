@@ -268,9 +268,7 @@ def crossing_lines_hint(cp: CreasePattern, vertex: int) -> str:
     fans = cp.vertex_fans
     part = fans.of(vertex)
     sectors, edges = fans.sector_angles[part], fans.edges[part]
-    if len(edges) != 4 or not np.allclose(sectors[:2].sum(), np.pi, atol=1e-9) or not np.allclose(
-        sectors[1:3].sum(), np.pi, atol=1e-9
-    ):
+    if len(edges) != 4 or max(abs(sectors[0] + sectors[1] - np.pi), abs(sectors[1] + sectors[2] - np.pi)) > 1e-9:
         return ""
     kinds = cp.edges_assignment[edges]
     if kinds[0] == kinds[2] or kinds[1] == kinds[3]:
