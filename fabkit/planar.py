@@ -457,3 +457,47 @@ def _check_agreement(
         f"to ({q[0]:g}, {q[1]:g}) with conflicting assignments or fold angles "
         f"({int(conflict.sum())} such overlap{'s' if conflict.sum() > 1 else ''})"
     )
+
+
+# ------------------------------------------------------------ drawings in
+def crease_pattern_from_strokes(
+    segments: ArrayLike,
+    assignments: Sequence[str] | ArrayLike,
+    fold_angles: ArrayLike | None = None,
+    *,
+    tolerance: float | None = None,
+    curved: ArrayLike | None = None,
+    where: str | None = None,
+    frame_unit: str = "mm",
+) -> "CreasePattern":
+    """A crease pattern from the strokes of a drawing (SVG, ORIPA, DXF ...).
+
+    Args:
+        segments: (S, 2, 2) float, in ``frame_unit``.
+        assignments: (S,) FOLD letters.
+        fold_angles: (S,) radians, valley positive; default by assignment.
+        tolerance: the drawing tolerance in ``frame_unit``; default
+            :func:`default_tolerance`.
+        curved: (S,) bool, the segments that are chords of a sampled curve;
+            faces they bound are triangulated with F edges.
+        where: the file name, for error messages.
+
+    Returns:
+        The pattern; ``metadata["fabkit:import"]`` says what snapping did
+        (``tolerance``, ``merged_vertices``, ``largest_move``, ``curved_creases``).
+
+    Raises:
+        InvalidPattern: conflicting overlaps, faces that are not the planar
+            arrangement's faces; the message names ``where``.
+    """
+    from fabkit.model import CreasePattern
+
+    try:
+        vertices, edges, assign, angles = planarize(segments, assignments, fold_angles, tolerance=tolerance)
+        if len(edges) == 0:
+            raise InvalidPattern("every stroke has zero length")
+        return CreasePattern(vertices, edges, assign, angles, frame_unit=frame_unit)
+    except InvalidPattern as err:
+        raise InvalidPattern(
+            err.args[0], vertices=err.vertices, edges=err.edges, faces=err.faces, where=where
+        ) from None
