@@ -1,7 +1,8 @@
-"""Reading and writing: FOLD 1.2, SVG (Origami Simulator convention), OBJ/STL.
+"""Reading and writing: FOLD 1.2, SVG (Origami Simulator convention), ORIPA, OBJ/STL.
 
 ``read`` and ``write`` choose the format by suffix; the format modules hold
-the details (:mod:`fabkit.io.fold`, :mod:`fabkit.io.svg`, :mod:`fabkit.io.mesh`).
+the details (:mod:`fabkit.io.fold`, :mod:`fabkit.io.svg`, :mod:`fabkit.io.oripa`,
+:mod:`fabkit.io.mesh`).
 """
 
 from __future__ import annotations
@@ -15,8 +16,10 @@ from fabkit.model import CreasePattern, FoldedState, Motion
 
 PathLike = Union[str, os.PathLike]
 
-READ_SUFFIXES = (".fold", ".svg")
-WRITE_SUFFIXES = (".fold", ".svg", ".obj", ".stl")
+READ_SUFFIXES = (".fold", ".svg", ".cp", ".opx")
+WRITE_SUFFIXES = (".fold", ".svg", ".cp", ".obj", ".stl")
+DRAWING_SUFFIXES = (".svg", ".cp", ".opx")
+"""Formats of loose strokes, planarized with the drawing tolerance on reading."""
 
 
 def _suffix(path: PathLike, allowed: tuple[str, ...], verb: str) -> str:
@@ -26,11 +29,14 @@ def _suffix(path: PathLike, allowed: tuple[str, ...], verb: str) -> str:
     return suffix
 
 
-def read(path: PathLike) -> CreasePattern | Motion:
+def read(path: PathLike, *, tolerance: float | None = None) -> CreasePattern | Motion:
     """A crease pattern, or the motion of a folded FOLD (its states in order).
 
     A FOLD file with folded frames gives a :class:`Motion` whose last state is
     the key frame; any other input gives its :class:`CreasePattern`.
+    ``tolerance`` is the drawing tolerance of SVG and ORIPA files (units of
+    the file; default :func:`fabkit.planar.default_tolerance`); FOLD files
+    carry their topology and do not use it.
     """
     suffix = _suffix(path, READ_SUFFIXES, "read")
     if not Path(path).is_file():
@@ -38,21 +44,25 @@ def read(path: PathLike) -> CreasePattern | Motion:
     if suffix == ".svg":
         from fabkit.io.svg import read_svg
 
-        return read_svg(path)
+        return read_svg(path, tolerance=tolerance)
+    if suffix in (".cp", ".opx"):
+        from fabkit.io.oripa import read_oripa
+
+        return read_oripa(path, tolerance=tolerance)
     from fabkit.io.fold import read_folded
 
     cp, states = read_folded(path)
     return Motion.from_states(states) if states else cp
 
 
-def read_crease_pattern(path: PathLike) -> CreasePattern:
-    """The flat crease pattern of a FOLD or SVG file."""
-    obj = read(path)
+def read_crease_pattern(path: PathLike, *, tolerance: float | None = None) -> CreasePattern:
+    """The flat crease pattern of a FOLD, SVG or ORIPA file."""
+    obj = read(path, tolerance=tolerance)
     return obj.crease_pattern if isinstance(obj, Motion) else obj
 
 
 def write(path: PathLike, obj: CreasePattern | FoldedState | Motion) -> None:
-    """Write by suffix: .fold (pattern or folded), .svg (pattern), .obj/.stl (mesh, final state)."""
+    """Write by suffix: .fold (pattern or folded), .svg and .cp (pattern), .obj/.stl (mesh, final state)."""
     suffix = _suffix(path, WRITE_SUFFIXES, "write")
     cp = obj if isinstance(obj, CreasePattern) else obj.crease_pattern
     state = obj.final if isinstance(obj, Motion) else obj
@@ -67,6 +77,10 @@ def write(path: PathLike, obj: CreasePattern | FoldedState | Motion) -> None:
         from fabkit.io.svg import write_svg
 
         write_svg(cp, path)
+    elif suffix == ".cp":
+        from fabkit.io.oripa import write_cp
+
+        write_cp(path, cp)
     else:
         from fabkit.io import mesh
 
