@@ -468,18 +468,151 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 
 def main(argv: Optional[list[str]] = None) -> None:
-    """Entry point: run the app; FabkitError and OSError become one line and exit 2."""
+    """Entry point: run one command; exit with its status.
+
+    All the command's outputs are staged (:func:`fabkit.io.atomic.staged_outputs`):
+    they appear together when it succeeds (exit 0, or 1 for "violations
+    found"), and a failed run leaves every output as it was. FabkitError,
+    OSError and usage errors become one line on stderr and exit 2; Ctrl-C one
+    line and exit 130; ``--help`` and a bare ``fabkit`` print help, exit 0.
+    """
     import warnings
 
     warnings.showwarning = _one_line_warning
+    sys.exit(_run(argv))
+
+
+class _Failed(Exception):
+    """A command that ended with an exit status above 1: its staged outputs are discarded."""
+
+    def __init__(self, code: int) -> None:
+        super().__init__(code)
+        self.code = code
+
+
+def _run(argv: Optional[list[str]]) -> int:
+    """Run the app in one output stage; the exit status."""
+    from fabkit.io.atomic import staged_outputs
+
+    clicks = _click_exceptions()
     try:
-        app(args=argv, standalone_mode=True)
+        with staged_outputs():
+            code = app(args=argv, standalone_mode=False, prog_name="fabkit")
+            code = code if isinstance(code, int) and not isinstance(code, bool) else 0
+            if code not in (0, 1):
+                raise _Failed(code)
+        return code
+    except _Failed as failed:
+        if failed.code == 130:
+            _echo_err("interrupted")
+        return failed.code
+    except KeyboardInterrupt:
+        _echo_err("interrupted")
+        return 130
+    except clicks.UsageError as err:
+        if isinstance(err, getattr(clicks, "NoArgsIsHelpError", ())):
+            typer.echo(err.ctx.get_help())
+            return 0
+        _echo_err(_usage_message(err))
+        return 2
+    except clicks.ClickException as err:
+        _echo_err(_sentence(err.format_message()))
+        return err.exit_code if err.exit_code != 0 else 2
+    except typer.Abort:
+        _echo_err("aborted")
+        return 1
     except FabkitError as err:
         _echo_err(str(err))
-        sys.exit(2)
+        return 2
     except (OSError, MemoryError) as err:
-        _echo_err(f"{getattr(err, 'filename', '') or ''}{': ' if getattr(err, 'filename', None) else ''}{err.strerror if isinstance(err, OSError) and err.strerror else err}")
-        sys.exit(2)
+        _echo_err(_os_message(err))
+        return 2
+
+
+def _click_exceptions() -> Any:
+    """The module of the click exceptions typer raises (vendored in typer >= 0.2x, else click's)."""
+    try:
+        from typer._click import exceptions
+    except ImportError:  # pragma: no cover - typer with click as a dependency
+        from click import exceptions
+    return exceptions
+
+
+def _os_message(err: BaseException) -> str:
+    """``path: reason`` of an OSError (``reason`` of anything else)."""
+    name = getattr(err, "filename", None)
+    reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+    return f"{name}: {reason}" if name else reason
+
+
+def _sentence(text: str) -> str:
+    """One line, lower-case start, no closing full stop: ``No such command 'x'.`` -> ``no such command 'x'``."""
+    text = " ".join(str(text).split())
+    if text[:1].isupper() and not text[1:2].isupper():
+        text = text[0].lower() + text[1:]
+    return text[:-1] if text.endswith(".") else text
+
+
+def _param_name(param: Any) -> str:
+    """An option by its long name (``--percent``), an argument by its metavar (``IN``)."""
+    opts = list(getattr(param, "opts", None) or ())
+    if getattr(param, "param_type_name", "") == "argument" or not opts:
+        return str(getattr(param, "metavar", None) or getattr(param, "name", "") or "").upper()
+    return max(opts, key=lambda o: (o.startswith("--"), len(o)))
+
+
+_VALUE_KINDS = {
+    "float_parsing": "a number",
+    "float_type": "a number",
+    "finite_number": "a finite number",
+    "int_parsing": "an integer",
+    "int_from_float": "an integer",
+    "int_type": "an integer",
+    "bool_parsing": "true or false",
+    "bool_type": "true or false",
+}
+"""What a value should have been, by pydantic's error type (typer >= 0.2x converts values with pydantic)."""
+
+
+def _bad_value(err: Any) -> str:
+    """What is wrong with a parameter's value: ``'abc' is not a number``."""
+    cause = err.__cause__
+    errors = getattr(cause, "errors", None)
+    if callable(errors):
+        try:
+            first = errors()[0]
+        except Exception:  # noqa: BLE001 - not pydantic's
+            first = None
+        if isinstance(first, dict) and "input" in first:
+            kind = _VALUE_KINDS.get(str(first.get("type")))
+            if kind is not None:
+                return f"{first['input']!r} is not {kind}"
+            return f"{first['input']!r}: {_sentence(first.get('msg', err.message))}"
+    return _sentence(err.message)
+
+
+def _usage_message(err: Any) -> str:
+    """One line for a click usage error: ``--percent: 'abc' is not a number``, ``missing option -o / --output``."""
+    clicks = _click_exceptions()
+    param = getattr(err, "param", None)
+    if isinstance(err, clicks.MissingParameter):
+        if param is None:
+            return _sentence(err.format_message())
+        kind = getattr(param, "param_type_name", "parameter")
+        names = " / ".join(getattr(param, "opts", None) or ()) if kind == "option" else _param_name(param)
+        return f"missing {kind} {names or _param_name(param)}"
+    if isinstance(err, clicks.BadParameter) and param is not None:
+        return f"{_param_name(param)}: {_bad_value(err)}"
+    if isinstance(err, clicks.NoSuchOption):
+        maybe = sorted(getattr(err, "possibilities", None) or ())
+        return f"no such option {err.option_name}" + (f" (did you mean {' or '.join(maybe)}?)" if maybe else "")
+    message = _sentence(err.message)
+    ctx = getattr(err, "ctx", None)
+    if message.startswith("no such command") and ctx is not None:
+        commands = ctx.command.list_commands(ctx) if hasattr(ctx.command, "list_commands") else []
+        if commands:
+            message += f"; {ctx.command_path} has {', '.join(commands)}"
+    return message
 
 
 if __name__ == "__main__":  # pragma: no cover
