@@ -7,12 +7,23 @@ edges of a planar straight-line graph that :class:`fabkit.model.CreasePattern`
 accepts: no two vertices closer than the tolerance, no edge crossing another
 except at a shared end vertex, no duplicate and no zero-length edge.
 
-Tolerance. Two points closer than ``tolerance`` are one vertex; a vertex
-closer than ``tolerance`` to the inside of a segment splits that segment (or,
-within ``tolerance`` of one of its ends, joins that end). The default is
-``1e-6`` times the diagonal of the bounding box of all segments, at least
-``1e-6`` units (0.3 um on a 200 mm sheet): far below drawing precision, far
-above rounding error.
+Tolerance. One drawing tolerance decides what is one point: endpoints closer
+than ``tolerance`` are one vertex, and a vertex closer than ``tolerance`` to
+the inside of a segment splits it (within ``tolerance`` of one of its ends, it
+joins that end). The default (:func:`default_tolerance`) is ``1e-4`` times the
+bounding-box diagonal (0.03 mm on a 200 mm sheet: above the rounding and
+jitter of hand-drawn or exported files, far below any crease spacing), and
+never more than 1/8 of the shortest segment longer than that. Clusters never
+chain across the sheet: a cluster wider than the tolerance is split around its
+densest points. A collinear overlap shorter than the tolerance is a touching,
+not a conflict.
+
+Never silently wrong (:func:`crease_pattern_from_strokes`, the entry for
+drawings): features left closer than ``AMBIGUITY`` x the tolerance but not
+joined, and creases that end inside the paper joined to nothing, are refused
+with the distance and the ``--tol`` that would join or separate them; after
+import, the faces are checked against the planar arrangement computed by
+shapely (``polygonize``), and a mismatch is refused.
 
 Overlaps. Where collinear segments overlap, the common part keeps one
 assignment by precedence ``B > C > M = V > U > F > J``: the paper's edge and
@@ -38,7 +49,7 @@ About 1 s for 50,000 segments.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import shapely
@@ -50,8 +61,17 @@ from scipy.spatial import cKDTree
 from fabkit.errors import InputError, InvalidPattern, index_list
 from fabkit.model import ASSIGNMENTS, default_fold_angles
 
-RELATIVE_TOLERANCE = 1e-6
-"""Default snapping tolerance as a fraction of the bounding-box diagonal."""
+RELATIVE_TOLERANCE = 1e-4
+"""Default drawing tolerance as a fraction of the bounding-box diagonal."""
+
+SHORTEST_SEGMENT_FRACTION = 1 / 8
+"""The default tolerance is at most this fraction of the shortest real segment."""
+
+FLOOR = 1e-6
+"""The least default tolerance, relative to the diagonal counted as at least 1 unit."""
+
+AMBIGUITY = 4.0
+"""Unjoined features closer than this many tolerances are refused as ambiguous."""
 
 PRECEDENCE = {"B": 0, "C": 1, "M": 2, "V": 2, "U": 3, "F": 4, "J": 5}
 """Which assignment an overlapping piece keeps: lower wins."""
@@ -66,13 +86,26 @@ Planar = tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.str_], NDArray
 
 
 def default_tolerance(segments: ArrayLike) -> float:
-    """``RELATIVE_TOLERANCE`` x the bounding-box diagonal of ``segments`` (S, 2, 2),
-    the diagonal counted as at least 1 unit (so that drawings far smaller than
-    a unit still merge points the model would call coincident)."""
-    points = np.asarray(segments, dtype=np.float64).reshape(-1, 2)
-    if len(points) == 0:
+    """The default drawing tolerance of ``segments`` (S, 2, 2), in their units.
+
+    ``RELATIVE_TOLERANCE`` x the bounding-box diagonal, but at most
+    ``SHORTEST_SEGMENT_FRACTION`` of the shortest segment longer than that
+    (segments shorter are rounding debris, which the tolerance is there to
+    remove); never below ``FLOOR`` x the diagonal counted as at least one unit,
+    so that points the model would call coincident are always merged.
+    """
+    segs = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
+    if len(segs) == 0:
         return 0.0
-    return RELATIVE_TOLERANCE * max(float(np.hypot(*np.ptp(points, axis=0))), 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        diagonal = float(np.hypot(*np.ptp(segs.reshape(-1, 2), axis=0)))
+        tolerance = RELATIVE_TOLERANCE * diagonal
+        lengths = np.hypot(*(segs[:, 1] - segs[:, 0]).T)
+    real = lengths[lengths > tolerance]
+    if len(real):
+        tolerance = min(tolerance, SHORTEST_SEGMENT_FRACTION * float(real.min()))
+    tolerance = max(tolerance, FLOOR * max(diagonal, 1.0))
+    return tolerance if np.isfinite(tolerance) else FLOOR
 
 
 def planarize(
@@ -91,7 +124,7 @@ def planarize(
         fold_angles: (S,) target angles, radians, valley positive; default by
             assignment (V +pi, M -pi, others 0).
         tolerance: snapping distance in the units of ``segments``; default
-            ``1e-6`` x the bounding-box diagonal (at least ``1e-6``).
+            :func:`default_tolerance`.
 
     Returns:
         vertices (V, 2) float, edges (E, 2) int, assignments (E,) ``<U1`` and
@@ -105,9 +138,41 @@ def planarize(
         InvalidPattern: overlapping pieces with conflicting assignments or
             fold angles (naming the segments and where they overlap).
     """
+    graph = planarize_strokes(segments, assignments, fold_angles, tolerance=tolerance)
+    return graph.vertices, graph.edges, graph.assignments, graph.fold_angles
+
+
+@dataclass(frozen=True)
+class Planarized:
+    """A planar straight-line graph made from strokes, with where each edge came from.
+
+    Attributes:
+        vertices: (V, 2) float; edges: (E, 2) int; assignments: (E,) ``<U1``;
+        fold_angles: (E,) radians.
+        stroke_of_edge: (E,) int, the input segment each edge is a piece of.
+        tolerance: the snapping distance used, in the units of the input.
+    """
+
+    vertices: NDArray[np.float64]
+    edges: NDArray[np.int64]
+    assignments: NDArray[np.str_]
+    fold_angles: NDArray[np.float64]
+    stroke_of_edge: NDArray[np.int64]
+    tolerance: float
+
+
+def planarize_strokes(
+    segments: ArrayLike,
+    assignments: Sequence[str] | ArrayLike,
+    fold_angles: ArrayLike | None = None,
+    *,
+    tolerance: float | None = None,
+) -> Planarized:
+    """:func:`planarize`, keeping the stroke each edge came from and the tolerance."""
     segs, assign, angles = _validated(segments, assignments, fold_angles)
     if len(segs) == 0:
-        return _empty()
+        v, e, a, f = _empty()
+        return Planarized(v, e, a, f, np.zeros(0, dtype=np.int64), 0.0)
     tol = default_tolerance(segs) if tolerance is None else float(tolerance)
     if not (np.isfinite(tol) and tol > 0):
         raise InputError(f"planarize tolerance must be a positive number, got {tolerance!r}")
@@ -118,10 +183,10 @@ def planarize(
     rank = np.zeros(len(segs), dtype=np.int64)
     for letter, value in PRECEDENCE.items():
         rank[assign == letter] = value
-    edges, origin = _merge_duplicates(vertices, edges, origin, assign, angles, rank)
+    edges, origin = _merge_duplicates(vertices, edges, origin, assign, angles, rank, tol)
     for _ in range(_MAX_PASSES):
         vertices, edges, origin, changed = _split_pass(vertices, edges, origin, tol)
-        edges, origin = _merge_duplicates(vertices, edges, origin, assign, angles, rank)
+        edges, origin = _merge_duplicates(vertices, edges, origin, assign, angles, rank, tol)
         if not changed:
             break
     else:  # pragma: no cover - a safeguard: fuzzing needed at most 7 passes
@@ -132,11 +197,13 @@ def planarize(
     used = np.zeros(len(vertices), dtype=bool)
     used[edges.ravel()] = True
     renumber = np.cumsum(used) - 1
-    return (
+    return Planarized(
         vertices[used],
         renumber[edges].astype(np.int64),
         assign[origin].astype("<U1"),
         angles[origin].astype(np.float64),
+        origin.astype(np.int64),
+        tol,
     )
 
 
@@ -163,13 +230,38 @@ def snap_points(
 
 
 def _cluster_labels(points: NDArray[np.float64], tolerance: float) -> NDArray[np.int64]:
-    """Connected components (N,) of the graph "closer than ``tolerance``"."""
+    """Cluster labels (N,) of distinct points: closer than ``tolerance`` is one point.
+
+    Connected components of the graph "closer than ``tolerance``", except that
+    a component reaching farther than ``tolerance`` from its centroid (a chain
+    of near points walking across the sheet) is split by leader clustering:
+    its points with the most near neighbours first, each claiming the
+    unclaimed points within ``tolerance``.
+    """
     n = len(points)
     pairs = cKDTree(points).query_pairs(tolerance, output_type="ndarray")
     if len(pairs) == 0:
         return np.arange(n, dtype=np.int64)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
+    labels = connected_components(graph, directed=False)[1].astype(np.int64)
+    size = np.bincount(labels)
+    centroid = np.column_stack([np.bincount(labels, weights=points[:, k]) for k in range(2)]) / size[:, None]
+    reach = np.zeros(len(size))
+    np.maximum.at(reach, labels, np.linalg.norm(points - centroid[labels], axis=1))
+    degree = np.bincount(pairs.ravel(), minlength=n)
+    next_label = int(labels.max()) + 1
+    for chain in np.flatnonzero(reach > tolerance):
+        members = np.flatnonzero(labels == chain)
+        near = cKDTree(points[members]).query_ball_point(points[members], tolerance)
+        claimed = np.zeros(len(members), dtype=bool)
+        for k in np.lexsort((members, -degree[members])):
+            if claimed[k]:
+                continue
+            group = [j for j in near[k] if not claimed[j]]
+            claimed[group] = True
+            labels[members[group]] = next_label
+            next_label += 1
+    return np.unique(labels, return_inverse=True)[1].astype(np.int64)
 
 
 def _validated(
@@ -403,6 +495,7 @@ def _merge_duplicates(
     assign: NDArray[np.str_],
     angles: NDArray[np.float64],
     segment_rank: NDArray[np.int64],
+    tolerance: float,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Drop zero-length edges; keep one edge per vertex pair by precedence.
 
@@ -425,13 +518,14 @@ def _merge_duplicates(
     group = np.cumsum(starts) - 1
     winner = order[starts]
     if not starts.all():
-        _check_agreement(vertices, edges, origin, assign, angles, order, winner[group], rank)
+        _check_agreement(tolerance, vertices, edges, origin, assign, angles, order, winner[group], rank)
     first_position = np.minimum.reduceat(order, np.flatnonzero(starts))
     chosen = winner[np.argsort(first_position, kind="stable")]
     return edges[chosen], origin[chosen]
 
 
 def _check_agreement(
+    tolerance: float,
     vertices: NDArray,
     edges: NDArray,
     origin: NDArray,
@@ -451,15 +545,26 @@ def _check_agreement(
     k = int(np.flatnonzero(conflict)[0])
     s, t = sorted((int(a[k]), int(w[k])))
     p, q = vertices[edges[members[k]]]
+    length = float(np.hypot(*(q - p)))
+    hint = (
+        f"; the overlap is only {length:.3g} long ({length / tolerance:.2g} x the drawing tolerance "
+        f"{tolerance:.3g}): if the strokes only touch, pass --tol {1.5 * length:.2g}"
+        if length <= AMBIGUITY * tolerance
+        else ""
+    )
     raise InvalidPattern(
         f"segments {s} ({assign[s]} {np.degrees(angles[s]):g} deg) and {t} "
         f"({assign[t]} {np.degrees(angles[t]):g} deg) overlap from ({p[0]:g}, {p[1]:g}) "
         f"to ({q[0]:g}, {q[1]:g}) with conflicting assignments or fold angles "
-        f"({int(conflict.sum())} such overlap{'s' if conflict.sum() > 1 else ''})"
+        f"({int(conflict.sum())} such overlap{'s' if conflict.sum() > 1 else ''}){hint}"
     )
 
 
 # ------------------------------------------------------------ drawings in
+class SnapWarning(UserWarning):
+    """Snapping within the drawing tolerance changed the drawing (merged points, dropped strokes)."""
+
+
 def crease_pattern_from_strokes(
     segments: ArrayLike,
     assignments: Sequence[str] | ArrayLike,
@@ -472,6 +577,13 @@ def crease_pattern_from_strokes(
 ) -> "CreasePattern":
     """A crease pattern from the strokes of a drawing (SVG, ORIPA, DXF ...).
 
+    Planarizes within the drawing tolerance, then refuses what it cannot be
+    sure of: creases that end inside the paper joined to nothing, features
+    left closer than ``AMBIGUITY`` tolerances without being joined, and faces
+    that differ from the planar arrangement of the edges computed by shapely.
+    What snapping changed is recorded and, where it changed anything, said in
+    one :class:`SnapWarning`.
+
     Args:
         segments: (S, 2, 2) float, in ``frame_unit``.
         assignments: (S,) FOLD letters.
@@ -479,25 +591,237 @@ def crease_pattern_from_strokes(
         tolerance: the drawing tolerance in ``frame_unit``; default
             :func:`default_tolerance`.
         curved: (S,) bool, the segments that are chords of a sampled curve;
-            faces they bound are triangulated with F edges.
-        where: the file name, for error messages.
+            the faces they bound are triangulated with F edges.
+        where: the file name, for messages.
 
     Returns:
-        The pattern; ``metadata["fabkit:import"]`` says what snapping did
-        (``tolerance``, ``merged_vertices``, ``largest_move``, ``curved_creases``).
+        The pattern; ``metadata["fabkit:import"]`` holds ``tolerance``,
+        ``strokes``, ``merged_points``, ``largest_move``, ``dropped_strokes``
+        (duplicates and debris shorter than the tolerance) and
+        ``dropped_facet_lines`` (F lines ending inside the paper).
 
     Raises:
-        InvalidPattern: conflicting overlaps, faces that are not the planar
-            arrangement's faces; the message names ``where``.
+        InvalidPattern: conflicting overlaps, loose crease ends, ambiguous
+            near misses, faces that are not the arrangement's; the message
+            names ``where``, the place, and the ``--tol`` to try.
     """
     from fabkit.model import CreasePattern
 
     try:
-        vertices, edges, assign, angles = planarize(segments, assignments, fold_angles, tolerance=tolerance)
-        if len(edges) == 0:
+        segs, assign, angles = _validated(segments, assignments, fold_angles)
+        graph = planarize_strokes(segs, assign, angles, tolerance=tolerance)
+        if len(graph.edges) == 0:
             raise InvalidPattern("every stroke has zero length")
-        return CreasePattern(vertices, edges, assign, angles, frame_unit=frame_unit)
+        graph, dropped_facets = _drop_loose_facet_lines(graph)
+        _refuse_loose_ends(graph)
+        _refuse_near_misses(graph)
+        report = _snap_report(segs, graph, dropped_facets)
+        cp = CreasePattern(
+            graph.vertices, graph.edges, graph.assignments, graph.fold_angles,
+            frame_unit=frame_unit, metadata={"fabkit:import": report},
+        )
+        if curved is not None:
+            curved_edges = np.asarray(curved, dtype=bool).reshape(-1)[graph.stroke_of_edge]
+            if curved_edges.any():
+                from fabkit.curves import triangulate_curved_faces
+
+                cp = triangulate_curved_faces(cp, curved_edges)
+        check_faces_against_arrangement(cp)
     except InvalidPattern as err:
         raise InvalidPattern(
             err.args[0], vertices=err.vertices, edges=err.edges, faces=err.faces, where=where
         ) from None
+    if report["merged_points"] or report["dropped_strokes"] or report["dropped_facet_lines"]:
+        import warnings
+
+        warnings.warn(f"{where + ': ' if where else ''}{snap_summary(report)}", SnapWarning, stacklevel=2)
+    return cp
+
+
+def snap_summary(report: Mapping[str, Any]) -> str:
+    """The one line that says what snapping did (from ``metadata["fabkit:import"]``)."""
+    parts = [
+        f"snapped within the drawing tolerance {report['tolerance']:.3g}: {report['merged_points']} "
+        f"point(s) merged (largest move {report['largest_move']:.3g})",
+        f"{report['dropped_strokes']} stroke(s) dropped as duplicates or shorter than the tolerance",
+    ]
+    if report.get("dropped_facet_lines"):
+        parts.append(f"{report['dropped_facet_lines']} facet line(s) ending inside the paper dropped")
+    return ", ".join(parts)
+
+
+def _snap_report(segs: NDArray[np.float64], graph: Planarized, dropped_facets: int) -> dict[str, Any]:
+    ends = np.unique(segs.reshape(-1, 2), axis=0)
+    moves = cKDTree(graph.vertices).query(ends)[0] if len(graph.vertices) else np.zeros(0)
+    kept = np.zeros(len(segs), dtype=bool)
+    kept[graph.stroke_of_edge] = True
+    return {
+        "tolerance": float(graph.tolerance),
+        "strokes": int(len(segs)),
+        "merged_points": int((moves > 0).sum()),
+        "largest_move": float(moves.max(initial=0.0)),
+        "dropped_strokes": int((~kept).sum()),
+        "dropped_facet_lines": int(dropped_facets),
+    }
+
+
+def _degrees(graph: Planarized) -> NDArray[np.int64]:
+    return np.bincount(graph.edges.ravel(), minlength=len(graph.vertices))
+
+
+def _drop_loose_facet_lines(graph: Planarized) -> tuple[Planarized, int]:
+    """Remove F lines that end inside the paper (flat: they change nothing folded), repeatedly."""
+    dropped = 0
+    while True:
+        loose = (_degrees(graph) == 1)[graph.edges].any(axis=1) & (graph.assignments == "F")
+        if not loose.any():
+            return graph, dropped
+        dropped += int(loose.sum())
+        keep = ~loose
+        used = np.zeros(len(graph.vertices), dtype=bool)
+        used[graph.edges[keep].ravel()] = True
+        renumber = np.cumsum(used) - 1
+        graph = Planarized(
+            graph.vertices[used], renumber[graph.edges[keep]], graph.assignments[keep],
+            graph.fold_angles[keep], graph.stroke_of_edge[keep], graph.tolerance,
+        )
+
+
+def _nearest_features(
+    graph: Planarized, vertex_ids: NDArray[np.int64], radius: float
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_]]:
+    """For each vertex, the nearest vertex or edge not incident to it within ``radius``.
+
+    Returns the distance (inf where none), the feature's index and whether it
+    is an edge (else a vertex), each (N,).
+    """
+    v, e = graph.vertices, graph.edges
+    n = len(vertex_ids)
+    best = np.full(n, np.inf)
+    index = np.full(n, -1, dtype=np.int64)
+    is_edge = np.zeros(n, dtype=bool)
+    if n == 0:
+        return best, index, is_edge
+    neighbours = cKDTree(v).query_ball_point(v[vertex_ids], radius)
+    for k, (vid, near) in enumerate(zip(vertex_ids, neighbours)):
+        others = [j for j in near if j != vid]
+        if others:
+            d = np.linalg.norm(v[others] - v[vid], axis=1)
+            best[k], index[k] = float(d.min()), int(others[int(np.argmin(d))])
+    lines = shapely.linestrings(np.stack([v[e[:, 0]], v[e[:, 1]]], axis=1))
+    which, edge = shapely.STRtree(lines).query(shapely.points(v[vertex_ids]), predicate="dwithin", distance=radius)
+    away = (e[edge, 0] != vertex_ids[which]) & (e[edge, 1] != vertex_ids[which])
+    which, edge = which[away], edge[away]
+    if len(which):
+        p, a, b = v[vertex_ids[which]], v[e[edge, 0]], v[e[edge, 1]]
+        d = b - a
+        t = np.einsum("ij,ij->i", p - a, d) / np.einsum("ij,ij->i", d, d)
+        inside = (t > 0) & (t < 1)
+        dist = np.linalg.norm(p - (a + t[:, None] * d), axis=1)
+        for k, j, dd in zip(which[inside], edge[inside], dist[inside]):
+            if dd < best[k]:
+                best[k], index[k], is_edge[k] = float(dd), int(j), True
+    return best, index, is_edge
+
+
+def _refuse_loose_ends(graph: Planarized) -> None:
+    """Raise where a crease or boundary line ends inside the paper joined to nothing (cuts may)."""
+    loose_edge = (_degrees(graph) == 1)[graph.edges] & (graph.assignments != "C")[:, None]
+    if not loose_edge.any():
+        return
+    ends = graph.edges[loose_edge]
+    owners = np.nonzero(loose_edge)[0]
+    tol = graph.tolerance
+    dist, feature, is_edge = _nearest_features(graph, ends, 1e3 * tol)
+    # the end joined to nothing at all first; else the one that needs the largest tolerance
+    k = int(np.argmax(np.where(np.isfinite(dist), dist, np.inf)))
+    vid, eid = int(ends[k]), int(owners[k])
+    x, y = graph.vertices[vid]
+    what = f"{_ASSIGNMENT_NAMES[str(graph.assignments[eid])]} edge {eid}"
+    count = f" ({len(ends)} such ends)" if len(ends) > 1 else ""
+    if np.isfinite(dist[k]):
+        near = f"edge {feature[k]}" if is_edge[k] else f"vertex {feature[k]}"
+        hint = (
+            f"it stops {dist[k]:.3g} from {near}, beyond the drawing tolerance {tol:.3g}: "
+            f"--tol {1.5 * dist[k]:.2g} would join them"
+        )
+    else:
+        hint = "creases must end on another crease or on the paper's edge"
+    raise InvalidPattern(
+        f"{what} ends at ({x:g}, {y:g}) joined to nothing{count}; {hint}", vertices=(vid,), edges=(eid,)
+    )
+
+
+_ASSIGNMENT_NAMES = {
+    "B": "boundary", "M": "mountain", "V": "valley", "F": "facet", "U": "unassigned", "C": "cut", "J": "join",
+}
+
+
+def _refuse_near_misses(graph: Planarized) -> None:
+    """Raise where two vertices, or a vertex and an edge, are closer than ``AMBIGUITY``
+    tolerances without being joined: the drawing's precision and the tolerance disagree."""
+    tol = graph.tolerance
+    dist, feature, is_edge = _nearest_features(graph, np.arange(len(graph.vertices)), AMBIGUITY * tol)
+    close = np.flatnonzero(dist <= AMBIGUITY * tol)
+    if len(close) == 0:
+        return
+    k = int(close[np.argmin(dist[close])])
+    d, x, y = dist[k], *graph.vertices[k]
+    near = f"edge {feature[k]}" if is_edge[k] else f"vertex {feature[k]}"
+    raise InvalidPattern(
+        f"vertex {k} at ({x:g}, {y:g}) is {d:.3g} from {near}: closer than {AMBIGUITY:g} x the drawing "
+        f"tolerance {tol:.3g} but not joined ({len(close)} such vertices); if they meet, pass --tol "
+        f"{1.5 * d:.2g}; if they are apart, --tol {d / (1.5 * AMBIGUITY):.2g}",
+        vertices=(k,) if is_edge[k] else (k, int(feature[k])),
+        edges=(int(feature[k]),) if is_edge[k] else (),
+    )
+
+
+def check_faces_against_arrangement(cp: "CreasePattern") -> None:
+    """Raise unless the faces of ``cp`` are the bounded faces of its edges' planar arrangement.
+
+    The arrangement is computed independently, by shapely's ``polygonize`` of
+    the edges; every face must match exactly one arrangement face of equal
+    area (an arrangement face that no face covers is a hole in the paper).
+    Catches creases that do not reach the rest of the pattern (an island
+    inside a face) and faces that swallow their neighbours.
+    """
+    if cp.num_faces == 0:
+        return
+    v, e = cp.vertices_coords, cp.edges_vertices
+    lines = shapely.linestrings(np.stack([v[e[:, 0]], v[e[:, 1]]], axis=1))
+    with np.errstate(all="ignore"):
+        cells = shapely.get_parts(shapely.polygonize(lines))
+    sizes = cp.faces_sizes
+    rows = np.repeat(np.arange(cp.num_faces), sizes)
+    corners = cp.faces_vertices[cp.faces_vertices >= 0]
+    faces = shapely.polygons(shapely.linearrings(v[corners], indices=rows))
+    broken = ~shapely.is_valid(faces)
+    if broken.any():
+        faces[broken] = shapely.make_valid(faces[broken])
+    cell, face_of_cell = shapely.STRtree(faces).query(shapely.point_on_surface(cells), predicate="intersects")
+    cells_per_face = np.bincount(face_of_cell, minlength=cp.num_faces)
+    scale = float(np.ptp(v, axis=0).max()) ** 2
+    crowded = np.flatnonzero(cells_per_face > 1)
+    if len(crowded):
+        f = int(crowded[0])
+        x, y = shapely.get_coordinates(shapely.point_on_surface(faces[f]))[0]
+        raise InvalidPattern(
+            f"face {f} near ({x:g}, {y:g}) holds {cells_per_face[f] - 1} more face(s) of the drawing: creases "
+            f"inside it do not connect to its sides ({len(crowded)} such faces)",
+            faces=(f,),
+        )
+    empty = np.flatnonzero(cells_per_face == 0)
+    if len(empty):
+        f = int(empty[0])
+        raise InvalidPattern(f"face {f} is not a face of the drawing's planar arrangement", faces=(f,))
+    ours = cp.faces_area[face_of_cell]
+    theirs = shapely.area(cells[cell])
+    wrong = np.flatnonzero(np.abs(ours - theirs) > 1e-9 * scale + 1e-9 * np.abs(theirs))
+    if len(wrong):
+        f = int(face_of_cell[wrong[0]])
+        raise InvalidPattern(
+            f"face {f} has area {ours[wrong[0]]:.6g} but the drawing's arrangement has {theirs[wrong[0]]:.6g} "
+            "there",
+            faces=(f,),
+        )

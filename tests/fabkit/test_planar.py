@@ -103,11 +103,29 @@ def test_near_coincident_ends_snap_and_the_first_point_is_kept():
 def test_tolerance_decides_what_is_one_point():
     segs = [[[0, 0], [1, 0]], [[1.001, 0], [2, 0]]]
     v, e, _, _ = planarize(segs, "MM")
-    assert len(v) == 4 and len(e) == 2  # 1 mm gap on a 2 mm drawing: far above 1e-6 x diagonal
+    assert len(v) == 4 and len(e) == 2  # a 0.001 gap on a 2-unit drawing: 5 x 1e-4 x diagonal
     v, e, _, _ = planarize(segs, "MM", tolerance=0.01)
     assert len(v) == 3 and len(e) == 2
-    assert default_tolerance(segs) == pytest.approx(2e-6)
-    assert default_tolerance([[[0, 0], [1e-3, 0]]]) == 1e-6  # never below 1e-6 units
+    assert default_tolerance(segs) == pytest.approx(2e-4)
+    # never above 1/8 of the shortest real segment: a 0.05 crease on a 100-unit sheet
+    short = [[[0, 0], [100, 0]], [[50, 0], [50, 0.05]]]
+    assert default_tolerance(short) == pytest.approx(0.05 / 8)
+    # debris shorter than the relative tolerance does not lower it
+    debris = [[[0, 0], [100, 0]], [[50, 0], [50, 1e-4]]]
+    assert default_tolerance(debris) == pytest.approx(1e-4 * 100)
+
+
+def test_clusters_do_not_chain_across_the_sheet():
+    # 40 points 0.9 tol apart along a line: single linkage would make them one vertex
+    tol = 1.0
+    points = np.column_stack([0.9 * np.arange(40), np.zeros(40)])
+    reps, which = snap_points(points, tol)
+    assert len(reps) >= 40 * 0.9 / 2  # every cluster is at most 2 tol wide
+    spread = [np.ptp(points[which == k, 0]) for k in range(len(reps))]
+    assert max(spread) <= 2 * tol
+    # a tight cluster stays one vertex
+    reps, which = snap_points(np.array([[0, 0], [0.3, 0], [0, 0.3], [0.2, 0.2]]), tol)
+    assert len(reps) == 1
 
 
 def test_zero_length_segments_are_dropped():
