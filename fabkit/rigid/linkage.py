@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 import scipy.sparse as sp
 
 from fabkit.errors import InvalidPattern, index_list
-from fabkit.model import CreasePattern
+from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern
 
 SEAM_KEY = "fabkit:seams"
 START_KEY = "fabkit:start_foldAngle"
@@ -56,6 +56,23 @@ START_KEY = "fabkit:start_foldAngle"
 
 FREE_ASSIGNMENTS = "FJ"
 """Facet edges: free hinges by default, fixed flat with ``rigid_facets=True``."""
+
+SOURCE_KEY = "fabkit:sheet_source"
+"""Metadata of one sheet cut out of a larger pattern (:mod:`fabkit.rigid.sheets`): a
+mapping of ``vertices``, ``edges`` and ``faces`` to int arrays, the source pattern's
+index of each of the sheet's own, so that messages name the indices the user knows."""
+
+
+def source_ids(cp: CreasePattern, kind: str, ids: NDArray | list[int]) -> NDArray[np.int64]:
+    """Indices (k,) in the source pattern of ``cp``'s ``kind`` (vertices/edges/faces) ``ids``."""
+    ids = np.asarray(ids, dtype=np.int64)
+    spec = cp.metadata.get(SOURCE_KEY)
+    return ids if spec is None else np.asarray(spec[kind], dtype=np.int64)[ids]
+
+
+def source_id(cp: CreasePattern, kind: str, index: int) -> int:
+    """One index in the source pattern (see :func:`source_ids`)."""
+    return int(source_ids(cp, kind, [index])[0])
 
 
 # --------------------------------------------------------------------- rotations
@@ -400,6 +417,7 @@ def _build(cp: CreasePattern, rigid_facets: bool) -> Linkage:
     boundary = cp.boundary_edges
     fans = cp.vertex_fans
     pairs, seam_targets, partner, gauge = _seams(cp)
+    _refuse_creases_inside_faces(cp)
 
     # variables: free interior edges, then one per seam pair
     interior = ~boundary
@@ -498,7 +516,8 @@ def _build(cp: CreasePattern, rigid_facets: bool) -> Linkage:
         visited, end, vars_, axes_, points_, u = walk(v, e)
         seen.update(visited)
         if end is not None:
-            raise InvalidPattern(f"seams around vertex {v} do not close", vertices=(v,))
+            vs = source_id(cp, "vertices", v)
+            raise InvalidPattern(f"seams around vertex {vs} do not close", vertices=(vs,))
         n_closed_loops += 1
         rot = np.eye(3)
         rot[:2, :2] = u[:2, :2]
@@ -530,9 +549,11 @@ def _build(cp: CreasePattern, rigid_facets: bool) -> Linkage:
             w = int(ev[e_end, 1] if ev[e_end, 0] == v_end else ev[e_end, 0])
             key = (w, int(e_end))
             if key not in chains:
-                raise InvalidPattern(f"boundary at edge {e_end} does not continue at vertex {w}", edges=(e_end,))
+                es, ws = source_id(cp, "edges", int(e_end)), source_id(cp, "vertices", w)
+                raise InvalidPattern(f"boundary at edge {es} does not continue at vertex {ws}", edges=(es,))
         if key != start:
-            raise InvalidPattern(f"boundary cycle through vertex {start[0]} is not simple", vertices=(start[0],))
+            vs = source_id(cp, "vertices", start[0])
+            raise InvalidPattern(f"boundary cycle through vertex {vs} is not simple", vertices=(vs,))
         rings.append((r_var, r_axis, r_point, u_ring))
 
     # -- topology: the loops must generate every loop of faces (genus 0, connected)
@@ -548,7 +569,8 @@ def _build(cp: CreasePattern, rigid_facets: bool) -> Linkage:
         n_comp = n_faces
     if n_comp > 1:
         raise InvalidPattern(
-            f"the sheet falls into {n_comp} pieces joined by no hinge; fold each piece on its own"
+            f"the sheet falls into {n_comp} pieces joined by no hinge; fabkit.rigid.fold folds each "
+            "piece on its own (fabkit.rigid.sheets)"
         )
     cycle_rank = n_dual - n_faces + 1
     expected = n_closed_loops + max(len(rings) - 1, 0)
@@ -597,6 +619,40 @@ def _build(cp: CreasePattern, rigid_facets: bool) -> Linkage:
     )
     _LINKAGES.setdefault(cp, {})[("hinges", rigid_facets)] = _hinges(cp, var_of_edge, pairs, gauge)
     return lk
+
+
+def _refuse_creases_inside_faces(cp: CreasePattern) -> None:
+    """Refuse creases with one face on both sides: they end inside that face and cannot fold.
+
+    Such an edge hangs into a face from one end (or floats in it); a rigid face
+    holds it flat, so its target cannot be reached. In a drawing it is usually a
+    line that stops just short of the vertex it should meet.
+    """
+    ef = cp.edges_faces
+    inside = (ef[:, 0] == ef[:, 1]) & (ef[:, 0] >= 0) & ~cp.boundary_edges
+    crease = np.isin(cp.edges_assignment, list(CREASE_ASSIGNMENTS)) & (np.abs(cp.edges_foldAngle) > 0)
+    bad = np.flatnonzero(inside & crease)
+    if not len(bad):
+        return
+    e = int(bad[0])
+    degree = np.bincount(cp.edges_vertices.ravel(), minlength=cp.num_vertices)
+    ends = cp.edges_vertices[e]
+    v = int(ends[np.argmin(degree[ends])])
+    xy = cp.vertices_coords
+    gap = np.linalg.norm(xy - xy[v], axis=1)
+    gap[v] = np.inf
+    w = int(np.argmin(gap))
+    es, vs, ws = (source_ids(cp, "edges", bad), source_id(cp, "vertices", v), source_id(cp, "vertices", w))
+    face = source_id(cp, "faces", int(ef[e, 0]))
+    raise InvalidPattern(
+        f"creases {index_list(es)} have face {face} on both sides: edge {int(es[0])} "
+        f"({cp.edges_assignment[e]}) ends inside the face at vertex {vs} ({xy[v, 0]:.6g}, {xy[v, 1]:.6g}), "
+        f"{gap[w]:.3g} from vertex {ws}, and a rigid face cannot fold along it; draw it to the vertex it "
+        "should meet, or read the drawing with a larger tolerance",
+        edges=es,
+        vertices=(vs,),
+        faces=(face,),
+    )
 
 
 def _hinges(cp: CreasePattern, var_of_edge: NDArray, pairs: NDArray, gauge: NDArray) -> Hinges:

@@ -50,9 +50,15 @@ def _tree(cp: CreasePattern, rigid_facets: bool) -> _Tree:
     h = hinges(cp, rigid_facets)
     n_f = cp.num_faces
     root = root_face(cp)
+    # one hinge per pair of adjacent faces: two faces may share several hinges (a
+    # degree-2 vertex between collinear creases; their angles agree at a closed
+    # state), and summing their codes in the matrix would name a hinge that is none
+    tree_hinges = tree_hinge_ids(h, n_f)
+    code = tree_hinges + 1
     graph = sp.coo_matrix(
-        (np.r_[np.arange(len(h.from_faces)) + 1, -(np.arange(len(h.from_faces)) + 1)],
-         (np.r_[h.from_faces, h.to_faces], np.r_[h.to_faces, h.from_faces])),
+        (np.r_[code, -code],
+         (np.r_[h.from_faces[tree_hinges], h.to_faces[tree_hinges]],
+          np.r_[h.to_faces[tree_hinges], h.from_faces[tree_hinges]])),
         shape=(n_f, n_f),
     ).tocsr()
     order, predecessors = sp.csgraph.breadth_first_order(graph, root, directed=True, return_predecessors=True)
@@ -86,6 +92,14 @@ def _tree(cp: CreasePattern, rigid_facets: bool) -> _Tree:
     )
     cache[rigid_facets] = tree
     return tree
+
+
+def tree_hinge_ids(h: Hinges, num_faces: int) -> NDArray[np.int64]:
+    """The first hinge (H',) of each unordered pair of adjacent faces, in hinge order."""
+    lo = np.minimum(h.from_faces, h.to_faces)
+    hi = np.maximum(h.from_faces, h.to_faces)
+    _, first = np.unique(lo * max(num_faces, 1) + hi, return_index=True)
+    return np.sort(first).astype(np.int64)
 
 
 def _hinge_transforms(h: Hinges, idx: NDArray, angles: NDArray, forward: NDArray) -> tuple[NDArray, NDArray]:
