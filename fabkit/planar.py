@@ -612,10 +612,12 @@ def crease_pattern_from_strokes(
         graph = planarize_strokes(segs, assign, angles, tolerance=tolerance)
         if len(graph.edges) == 0:
             raise InvalidPattern("every stroke has zero length")
+        before = graph.stroke_of_edge
         graph, dropped_facets = _drop_loose_facet_lines(graph)
+        facet_strokes = np.setdiff1d(before, graph.stroke_of_edge)
         _refuse_loose_ends(graph)
         _refuse_near_misses(graph)
-        report = _snap_report(segs, graph, dropped_facets)
+        report = _snap_report(np.delete(segs, facet_strokes, axis=0), graph, dropped_facets)
         cp = CreasePattern(
             graph.vertices, graph.edges, graph.assignments, graph.fold_angles,
             frame_unit=frame_unit, metadata={"fabkit:import": report},
@@ -653,14 +655,12 @@ def snap_summary(report: Mapping[str, Any]) -> str:
 def _snap_report(segs: NDArray[np.float64], graph: Planarized, dropped_facets: int) -> dict[str, Any]:
     ends = np.unique(segs.reshape(-1, 2), axis=0)
     moves = cKDTree(graph.vertices).query(ends)[0] if len(graph.vertices) else np.zeros(0)
-    kept = np.zeros(len(segs), dtype=bool)
-    kept[graph.stroke_of_edge] = True
     return {
         "tolerance": float(graph.tolerance),
-        "strokes": int(len(segs)),
+        "strokes": int(len(segs) + dropped_facets),
         "merged_points": int((moves > 0).sum()),
         "largest_move": float(moves.max(initial=0.0)),
-        "dropped_strokes": int((~kept).sum()),
+        "dropped_strokes": int(len(segs) - len(np.unique(graph.stroke_of_edge))),
         "dropped_facet_lines": int(dropped_facets),
     }
 

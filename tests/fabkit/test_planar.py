@@ -274,3 +274,92 @@ def test_random_soups_planarize_into_valid_crease_patterns(params):
     # a planar graph is a fixed point
     v2, e2, a2, f2 = planarize(v[e], a, f, tolerance=tol)
     assert len(v2) == len(v) and edge_set(v2, e2, a2) == edge_set(v, e, a)
+
+
+# ------------------------------------------------ drawings: crease_pattern_from_strokes
+import warnings
+
+from fabkit.errors import InvalidPattern
+from fabkit.planar import SnapWarning, check_faces_against_arrangement, crease_pattern_from_strokes
+
+SQUARE = [[[0, 0], [1, 0]], [[1, 0], [1, 1]], [[1, 1], [0, 1]], [[0, 1], [0, 0]]]
+
+
+def test_a_crease_that_stops_short_is_refused_with_the_tolerance_that_joins_it():
+    # a valley from the left edge stops 0.003 short of the right edge (tolerance 1.4e-4)
+    strokes = SQUARE + [[[0, 0.5], [0.997, 0.5]]]
+    with pytest.raises(InvalidPattern, match=r"valley edge \d+ ends at \(0.997, 0.5\) joined to nothing.*--tol 0.0045"):
+        crease_pattern_from_strokes(strokes, "BBBBV")
+    cp = crease_pattern_from_strokes(strokes, "BBBBV", tolerance=0.0045)
+    # the end splits the right edge where it is (the edge bends by 0.003: within the tolerance)
+    assert cp.num_faces == 2 and sorted(cp.faces_area) == pytest.approx([0.5, 0.5], abs=0.0045)
+
+
+def test_a_crease_that_ends_in_the_open_is_refused():
+    with pytest.raises(InvalidPattern, match="must end on another crease or on the paper's edge"):
+        crease_pattern_from_strokes(SQUARE + [[[0, 0.5], [0.5, 0.5]]], "BBBBM")
+    # a cut may end inside the paper (a slit), and a loose facet line is dropped, with a warning
+    assert crease_pattern_from_strokes(SQUARE + [[[0, 0.5], [0.5, 0.5]]], "BBBBC").num_faces == 1
+    with pytest.warns(SnapWarning, match="1 facet line"):
+        cp = crease_pattern_from_strokes(SQUARE + [[[0, 0.5], [0.5, 0.5]]], "BBBBF")
+    report = cp.metadata["fabkit:import"]
+    assert cp.num_edges == 5 and report["dropped_facet_lines"] == 1  # its end on the left edge stays
+    assert report["merged_points"] == 0 and report["dropped_strokes"] == 0
+
+
+def test_near_misses_are_ambiguous():
+    # a valley across the square; two mountains from the top edge meet 3e-4 above it: 2 tolerances
+    apex = [0.5, 0.5 + 3e-4]
+    strokes = SQUARE + [[[0, 0.5], [1, 0.5]], [[0.3, 1], apex], [[0.7, 1], apex]]
+    with pytest.raises(InvalidPattern, match=r"is 0.0003 from edge \d+: closer than 4 x the drawing tolerance.*"
+                       r"--tol 0.00045.*--tol 5e-05"):
+        crease_pattern_from_strokes(strokes, "BBBBVMM")
+    touching = crease_pattern_from_strokes(strokes, "BBBBVMM", tolerance=4.5e-4)
+    apart = crease_pattern_from_strokes(strokes, "BBBBVMM", tolerance=5e-5)
+    # touching, the apex splits the valley and the top half into three; apart, the top half
+    # is a triangle and the face that wraps under the apex
+    assert (touching.num_faces, apart.num_faces) == (4, 3)
+    assert touching.num_edges == apart.num_edges + 1
+
+
+def test_what_snapping_did_is_reported():
+    rng = np.random.default_rng(0)
+    strokes = np.array(SQUARE + [[[0, 0], [1, 1]], [[1, 0], [0, 1]]], dtype=float)
+    doubled = np.concatenate([strokes, strokes[:, ::-1]]) + rng.uniform(-3e-5, 3e-5, (12, 2, 2))
+    with pytest.warns(SnapWarning, match=r"snapped within the drawing tolerance 0.000141: \d+ point\(s\) merged"):
+        cp = crease_pattern_from_strokes(doubled, "BBBBMMBBBBMM")
+    report = cp.metadata["fabkit:import"]
+    assert cp.num_faces == 4 and report["dropped_strokes"] == 6 and 0 < report["largest_move"] < 1.5e-4
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an exact drawing says nothing
+        crease_pattern_from_strokes(strokes, "BBBBMM")
+
+
+def test_an_island_of_creases_is_refused_by_the_arrangement_oracle():
+    # a closed loop of valleys inside the square, joined to nothing: faces_from_graph alone
+    # would give one face counting the loop's area twice
+    from fabkit.model import CreasePattern
+
+    v = [[0, 0], [1, 0], [1, 1], [0, 1], [0.4, 0.4], [0.6, 0.4], [0.5, 0.6]]
+    e = [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 4]]
+    cp = CreasePattern(v, e, list("BBBBVVV"))
+    with pytest.raises(InvalidPattern, match="do not connect to its sides"):
+        check_faces_against_arrangement(cp)
+
+
+def test_a_rounded_miura_imports_with_the_faces_it_was_drawn_with():
+    # every stroke jittered on its own by up to a third of the tolerance, drawn twice, shuffled
+    from fabkit.patterns import miura
+
+    cp = miura(rows=12, cols=11)
+    segs = cp.vertices_coords[cp.edges_vertices] / 40.0  # about 10 units across
+    tol = default_tolerance(segs)
+    rng = np.random.default_rng(12)
+    strokes = np.concatenate([segs, segs[:, ::-1]]) + rng.uniform(-tol / 3, tol / 3, (2 * len(segs), 2, 2)) / np.sqrt(2)
+    assign = np.concatenate([cp.edges_assignment, cp.edges_assignment])
+    order = rng.permutation(len(strokes))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SnapWarning)
+        out = crease_pattern_from_strokes(strokes[order], assign[order])
+    assert (out.num_vertices, out.num_edges, out.num_faces) == (cp.num_vertices, cp.num_edges, 132)
+    assert sorted(out.edges_assignment) == sorted(cp.edges_assignment)
