@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import re
-from pathlib import Path
 from typing import Iterator, Union
 
 from fabkit.errors import InputError
@@ -52,7 +51,7 @@ def cut_command(
     from cutfiles.layout import STYLES, layout_parts, layout_single_sheet
     from cutfiles.materials import get_material
     from cutfiles.parts import parts_from_panels
-    from cutfiles.writers import write_cut_files
+    from cutfiles.writers import output_base, write_cut_files
     from fabkit.io import read
 
     mat = get_material(material, materials_file, thickness=thickness)
@@ -60,6 +59,7 @@ def cut_command(
     style = style or mat.style
     if style not in STYLES:
         raise InputError(f"style {style!r} is not one of {', '.join(STYLES)}", where="--style")
+    output_base(out)  # a bad -o (a directory, no name) fails before the work
     data = read(source)
     cp = getattr(data, "crease_pattern", data)
     if style == "score":
@@ -81,7 +81,8 @@ def cut_command(
     use = ", ".join(f"{s.utilisation:.1%}" for s in layout.sheets)
     yield f"nest: {len(layout.parts)} part(s) on {len(layout.sheets)} sheet(s) of {size[0]:g} x {size[1]:g} mm ({use})"
     files = write_cut_files(layout, out, svg=previews, png=previews, assembly=previews)
-    yield f"files: {len(files)} written beside {Path(out).with_suffix('')}-*: " + ", ".join(f.name for f in files[:4]) + (
+    distinct = list(dict.fromkeys(os.path.abspath(f) for f in files))  # output_paths refuses names that collide
+    yield f"files: {len(distinct)} written as {output_base(out)}-*: " + ", ".join(f.name for f in files[:4]) + (
         ", ..." if len(files) > 4 else "")
     for note in layout.notes[:5]:
         yield f"note: {note}"

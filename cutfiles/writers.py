@@ -4,8 +4,10 @@ Output layout: one DXF per sheet. ``write_cut_files(layout, "out/job.dxf")``
 writes ``job-1.dxf``, ``job-2.dxf`` ... (one per stock sheet), ``job-hinge.dxf``
 (the hinge layer, laminated builds), the same names in ``.svg`` and ``.png``
 (previews), ``job-parts.csv`` (bill of parts) and ``job-assembly.png`` /
-``.pdf`` (assembly map). Every file is written to a temporary name and
-renamed into place (fabkit.io.atomic), so none is ever half-written.
+``.pdf`` (assembly map); ``job.v2.dxf`` gives ``job.v2-1.dxf`` ... (only a
+``.dxf`` suffix is taken off). Every file is written to a temporary name and
+the set is moved into place together (fabkit.io.atomic), so none is ever
+half-written and a failed run leaves every file as it was.
 
 DXF: R2010, ``$INSUNITS = 4`` (mm), ``$MEASUREMENT = 1``; one layer per
 operation with configurable ACI colours; every path a LWPOLYLINE (closed for
@@ -378,19 +380,55 @@ def write_bom(layout: CutLayout, path: PathLike) -> FilePath:
     return FilePath(path)
 
 
-def output_paths(layout: CutLayout, out: PathLike) -> dict[str, FilePath]:
-    """The files :func:`write_cut_files` writes for ``out`` (``job.dxf`` -> ``job-1.dxf`` ...)."""
+def output_base(out: PathLike) -> FilePath:
+    """The stem every output of ``-o out`` starts with: ``out`` less a ``.dxf`` suffix, any other dots kept.
+
+    ``out/job.v2.dxf`` -> ``out/job.v2``; ``sheet-3.5mm`` -> ``sheet-3.5mm`` (``Path.with_suffix``
+    would cut at the last dot and make every output the same ``sheet-3.dxf``).
+
+    Raises:
+        InputError: ``out`` is an existing directory, or has no name left once ``.dxf`` is taken off.
+    """
+    from fabkit.errors import InputError
+
     out = FilePath(out)
-    base = out.with_suffix("") if out.suffix.lower() == ".dxf" else out
-    stem = lambda tag: base.with_name(f"{base.name}-{tag}")  # noqa: E731
+    if out.is_dir():
+        raise InputError("is a directory; give the job's file name, e.g. out/job.dxf", where=str(out))
+    name = out.name[: -len(".dxf")] if out.name.lower().endswith(".dxf") else out.name
+    if not name.strip(" ."):
+        raise InputError("needs a file name before .dxf, e.g. job.dxf", where=str(out))
+    return out.with_name(name)
+
+
+def output_paths(layout: CutLayout, out: PathLike) -> dict[str, FilePath]:
+    """The files :func:`write_cut_files` writes for ``out`` (``job.v2.dxf`` -> ``job.v2-1.dxf`` ...), by key.
+
+    Keys are ``"<sheet>.<ext>"`` (``"1.dxf"``, ``"hinge.png"``), ``"parts.csv"``
+    and ``"assembly.png"``/``"assembly.pdf"``; names are ``<stem>-<tag>.<ext>``
+    whatever dots or spaces the stem holds.
+
+    Raises:
+        InputError: see :func:`output_base`; or two outputs would share a name
+            (e.g. a sheet named ``parts``).
+    """
+    from fabkit.errors import InputError
+
+    base = output_base(out)
+    name = lambda tag, ext: base.with_name(f"{base.name}-{tag}.{ext}")  # noqa: E731
     names: dict[str, FilePath] = {}
     for sheet in layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ()):
         for ext in ("dxf", "svg", "png"):
-            names[f"{sheet.name}.{ext}"] = stem(sheet.name).with_suffix(f".{ext}")
-    names["parts.csv"] = stem("parts").with_suffix(".csv")
+            names[f"{sheet.name}.{ext}"] = name(sheet.name, ext)
+    names["parts.csv"] = name("parts", "csv")
     if layout.crease_pattern is not None:
-        names["assembly.png"] = stem("assembly").with_suffix(".png")
-        names["assembly.pdf"] = stem("assembly").with_suffix(".pdf")
+        names["assembly.png"] = name("assembly", "png")
+        names["assembly.pdf"] = name("assembly", "pdf")
+    seen: dict[str, str] = {}
+    for key, path in names.items():
+        folded = os.path.normcase(str(path)).casefold()  # case-insensitive file systems too
+        if folded in seen:
+            raise InputError(f"outputs {seen[folded]} and {key} would both be {path.name}", where=str(out))
+        seen[folded] = key
     return names
 
 
@@ -405,19 +443,26 @@ def write_cut_files(
     assembly: bool = True,
     dpi: int = 150,
 ) -> list[FilePath]:
-    """Write every file of a layout (see the module doc); return the paths written."""
+    """Write every file of a layout (see the module doc); return the paths written, each once.
+
+    The files are written in one output stage (:func:`fabkit.io.atomic.staged_outputs`,
+    joining the caller's if there is one): all of them appear, or, if any
+    fails, none does and every file already there is left as it was.
+    """
     from cutfiles.preview import render_assembly_map, render_sheet
+    from fabkit.io.atomic import staged_outputs
 
     names = output_paths(layout, out)
     written = []
-    for sheet in layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ()):
-        written.append(write_dxf(sheet, names[f"{sheet.name}.dxf"], colors))
-        if svg:
-            written.append(write_svg(sheet, names[f"{sheet.name}.svg"], colors))
-        if png:
-            written.append(render_sheet(sheet, names[f"{sheet.name}.png"], colors, dpi=dpi))
-    if csv_file:
-        written.append(write_bom(layout, names["parts.csv"]))
-    if assembly and layout.crease_pattern is not None:
-        written += render_assembly_map(layout, names["assembly.png"], names["assembly.pdf"])
+    with staged_outputs():
+        for sheet in layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ()):
+            written.append(write_dxf(sheet, names[f"{sheet.name}.dxf"], colors))
+            if svg:
+                written.append(write_svg(sheet, names[f"{sheet.name}.svg"], colors))
+            if png:
+                written.append(render_sheet(sheet, names[f"{sheet.name}.png"], colors, dpi=dpi))
+        if csv_file:
+            written.append(write_bom(layout, names["parts.csv"]))
+        if assembly and layout.crease_pattern is not None:
+            written += render_assembly_map(layout, names["assembly.png"], names["assembly.pdf"])
     return written

@@ -14,20 +14,26 @@ DEMO_MATERIAL = "mdf-3mm"
 
 
 def run_demo(directory: Path | str) -> Iterator[str]:
-    """Generate, check, render, fold, thick panels + STEP, DXF cut sheets; yields progress lines."""
+    """Generate, check, render, fold, thick panels + STEP, DXF cut sheets; yields progress lines.
+
+    Every file goes through :mod:`fabkit.io.atomic`: inside a run's output
+    stage (the command line's) they appear together when the demo succeeds;
+    the later steps read the folded file from its staged name.
+    """
     from fabkit.checks import check_all
     from fabkit.io import write
+    from fabkit.io.atomic import atomic_open
     from fabkit.patterns import miura
     from fabkit.render import render
 
     out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
     cp = miura(**DEMO_PATTERN)
     write(out / "miura.fold", cp)
     write(out / "miura.svg", cp)
     yield f"pattern: Miura-ori {DEMO_PATTERN} -> {out / 'miura.fold'}, {out / 'miura.svg'}"
     report = check_all(cp)
-    (out / "check.json").write_text(json.dumps(report, indent=2) + "\n")
+    with atomic_open(out / "check.json", "w", encoding="utf-8") as handle:
+        handle.write(json.dumps(report, indent=2) + "\n")
     verdict = "flat-foldable" if report["ok"] else "violations found"
     yield f"check: Kawasaki worst {report['kawasaki']['worst']:.2g} deg, Maekawa ok={report['maekawa']['ok']}: {verdict} -> {out / 'check.json'}"
     render(cp, out / "miura-cp.png")
@@ -55,8 +61,10 @@ def _demo_panels(out: Path) -> Iterator[str]:
         from thick_panels.command import panels_command
     except ImportError:
         return
+    from fabkit.io.atomic import readable_path
+
     for line in panels_command(
-        out / "miura-folded.fold",
+        readable_path(out / "miura-folded.fold"),
         DEMO_THICKNESS,
         percent=DEMO_PERCENT,
         step=out / "miura-panels.step",
@@ -74,8 +82,10 @@ def _demo_cut_sheets(out: Path) -> Iterator[str]:
         from cutfiles.command import cut_command
     except ImportError:
         return
+    from fabkit.io.atomic import readable_path
+
     for line in cut_command(
-        out / "miura-folded.fold",
+        readable_path(out / "miura-folded.fold"),
         out / "cut" / "miura.dxf",
         material=DEMO_MATERIAL,
         thickness=DEMO_THICKNESS,

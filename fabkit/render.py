@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import secrets
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, Callable, Iterator, Sequence, Union
@@ -294,27 +293,16 @@ def _check_suffix(path: PathLike, allowed: tuple[str, ...], what: str) -> tuple[
 
 
 def _write_atomically(path: Path, write: Callable[[BinaryIO], None]) -> Path:
-    """Run ``write`` on a temporary file beside ``path``, then rename it into place.
+    """Run ``write`` on a temporary file beside ``path``, then move it into place.
 
-    Missing parent directories are made (as :mod:`fabkit.io` does). The
-    temporary file is opened with ``"x"``, so it gets the umask's permissions
-    (``mkstemp`` would leave the picture readable by its owner only).
+    :func:`fabkit.io.atomic.atomic_open`: missing parent directories are made,
+    the file gets the umask's permissions, and inside a run's output stage it
+    appears with the run's other outputs (or not at all).
     """
-    directory = path.parent
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        reason = err.strerror or str(err)
-        raise InputError(f"cannot make the output directory: {reason}", where=str(directory)) from None
-    tmp = directory / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    try:
-        with open(tmp, "xb") as handle:  # "x": respects the umask, never clobbers
-            write(handle)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    from fabkit.io.atomic import atomic_open
+
+    with atomic_open(path, "wb") as handle:
+        write(handle)
     return path
 
 

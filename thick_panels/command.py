@@ -68,20 +68,26 @@ def panels_command(
     until_collision: bool = False,
     samples: int = 50,
 ) -> Iterator[str]:
-    """Run ``fabkit panels``; yields progress lines."""
+    """Run ``fabkit panels``; yields progress lines.
+
+    The STEP, the report and the picture are written together at the end, in
+    one output stage (:func:`fabkit.io.atomic.staged_outputs`; it joins the
+    command line's): a failure anywhere leaves all three as they were. Two of
+    them with the same path are refused before any work is done.
+    """
     from fabkit.io import read
+    from fabkit.io.atomic import atomic_open, distinct_outputs, staged_outputs
     from thick_panels import build_panels, export_step, panel_report, render_panels
     from thick_panels import check_collisions as check
     from thick_panels import until_collision as until
 
+    distinct_outputs({"--step": step, "--report": report, "--png": picture})
     motion = motion_to_percent(read(source), percent, frames=samples)
     panels = build_panels(motion.crease_pattern, thickness, style=style, hinge=hinge, fold_range=motion)
     yield (
         f"panels: {len(panels.panels)} panels, {len(panels.plies)} plies ({panels.style.value}, "
         f"t = {thickness:g} mm, hinge {hinge:g} mm), {panels.volumes().sum() / 1e3:.1f} cm^3"
     )
-    export_step(panels, motion.final, step)
-    yield f"step: {step} at {float(motion.percents[-1]):.1f}%"
     collision = None
     if until_collision:
         collision = until(panels, motion, samples=samples)
@@ -99,20 +105,27 @@ def panels_command(
                 f"collisions: {len(collision.pairs)} pairs at {collision.first_percent:.1f}% "
                 f"(worst {worst.labels[0]} / {worst.labels[1]}, {worst.volume:.3g} mm^3)"
             )
+    with staged_outputs():  # no yield inside: the stage opens and closes in this frame
+        export_step(panels, motion.final, step)
+        if report is not None:
+            with atomic_open(report, "w", encoding="utf-8") as handle:
+                json.dump(panel_report(panels, collision), handle, indent=2)
+                handle.write("\n")
+        if picture is not None:
+            render_panels(panels, motion.final, picture)
+    yield f"step: {step} at {float(motion.percents[-1]):.1f}%"
     if report is not None:
-        from fabkit.io.atomic import atomic_open
-
-        with atomic_open(report, "w") as handle:
-            json.dump(panel_report(panels, collision), handle, indent=2)
-            handle.write("\n")
         yield f"report: {report}"
     if picture is not None:
-        render_panels(panels, motion.final, picture)
         yield f"picture: {picture}"
     if collision is not None and not getattr(collision, "ok", True):
         yield "collision found"
 
 
 def default_picture(step: PathLike) -> Path:
-    """``OUT.png`` beside ``OUT.step``."""
-    return Path(step).with_suffix(".png")
+    """``OUT.png`` beside ``OUT.step`` (``a.v2.step`` -> ``a.v2.png``; a name without ``.step``/``.stp`` gains ``.png``)."""
+    step = Path(step)
+    name = step.name
+    if step.suffix.lower() in (".step", ".stp") and len(name) > len(step.suffix):
+        name = name[: -len(step.suffix)]
+    return step.with_name(name + ".png")
