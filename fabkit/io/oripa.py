@@ -24,9 +24,9 @@ type  ORIPA           FOLD
                       both sides (a slit inside the sheet) becomes ``C``
 2     MOUNTAIN        ``M`` (fold angle -180 deg)
 3     VALLEY          ``V`` (+180 deg)
-4     UNASSIGNED      ``U`` (ORIPA 1.7 and later; earlier versions had
-                      CUT_MODEL at 4, a line of the folded-model view that
-                      never reached a file)
+4     UNASSIGNED      ``U`` (recent ORIPA; earlier versions had CUT_MODEL
+                      at 4, a line of the folded-model view that never
+                      reached a file)
 9     CUT_MODEL       the folded-model view's scissors line, not part of the
                       pattern: skipped and counted like auxiliary lines
 ====  ==============  =====================================================
@@ -45,12 +45,14 @@ Units and axes: ORIPA's coordinates have no unit; fabkit reads them as
 millimetres (``frame_unit="mm"``). ORIPA's usual sheet is a 400-unit square
 centred on the origin, so a pattern drawn in ORIPA comes in as a 400 mm
 square around (0, 0); nothing is moved or scaled. ORIPA draws with Java2D's
-screen axes, y pointing down (its editor's view transform is a translation
-and a uniform scale, no flip), while fabkit is y-up; so y is negated on
-reading and on writing: the pattern comes in as the designer saw it on
-screen, not mirrored (a mirrored pattern would fold to the mirror image).
-A pattern in another ``frame_unit`` is written in millimetres (``cm in pt
-m um nm`` converted; a unitless pattern is written as it is).
+screen axes, y pointing down (its editor's view transform, ``PainterScreen``
+and ``AffineCamera``, is a translation and a uniform positive scale, no
+flip), while fabkit is y-up; so y is negated on reading and on writing: the
+pattern comes in as the designer saw it on screen, not mirrored (a mirrored
+pattern would fold to the mirror image). :func:`write_cp` does not recentre
+a pattern (recent ORIPA centres its view on the paper it finds). A pattern
+in another ``frame_unit`` is written in millimetres (``cm in pt m um nm``
+converted; a unitless pattern is written as it is).
 
 Reading builds the pattern with
 :func:`fabkit.planar.crease_pattern_from_strokes` (snapping, splitting at
@@ -93,7 +95,9 @@ SKIPPED_TYPES = {0: "auxiliary", 9: "cut-model"}
 WRITE_TYPES = {"B": 1, "C": 1, "M": 2, "V": 3, "U": 4, "F": 0, "J": 0}
 """FOLD letter -> ORIPA line type written by :func:`write_cp`."""
 
-MM_PER_FRAME_UNIT = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "pt": 25.4 / 72.0, "um": 1e-3, "nm": 1e-6}
+MM_PER_FRAME_UNIT = {
+    "mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "pt": 25.4 / 72.0, "um": 1e-3, "nm": 1e-6,
+}  # fmt: skip
 """Millimetres per FOLD ``frame_unit``; other units are written unscaled."""
 
 ANGLE_AGREEMENT = 1e-9
@@ -159,7 +163,8 @@ def read_oripa(path: PathLike, *, tolerance: float | None = None) -> CreasePatte
     if not np.isin(assignments, ["M", "V", "U"]).any():
         found = ", ".join(f"{n} {_type_name(t)}" for t, n in sorted(Counter(map(int, lines.types)).items()))
         raise FileFormatError(
-            f"no creases: the file has {found} line(s) but no mountain (2), valley (3) or unassigned (4) line",
+            f"no creases: the file has {found} line(s) but no mountain (2), valley (3) "
+            "or unassigned (4) line",
             where=name,
         )
     if skipped:
@@ -192,7 +197,8 @@ def read_oripa_lines(path: PathLike) -> OripaLines:
 
 
 def _type_name(t: int) -> str:
-    return {**SKIPPED_TYPES, 1: "cut/boundary", 2: "mountain", 3: "valley", 4: "unassigned"}.get(t, f"type-{t}")
+    names = {**SKIPPED_TYPES, 1: "cut/boundary", 2: "mountain", 3: "valley", 4: "unassigned"}
+    return names.get(t, f"type-{t}")
 
 
 def _looks_like_xml(data: bytes) -> bool:
@@ -260,7 +266,8 @@ def _cp_lines(data: bytes, name: str) -> OripaLines:
                 where=name,
             )
         types.append(_line_type(fields[0], here, name))
-        rows.append(tuple(_coordinate(f, here, k, name) for f, k in zip(fields[1:], ("x0", "y0", "x1", "y1"))))
+        keys = ("x0", "y0", "x1", "y1")
+        rows.append(tuple(_coordinate(f, here, k, name) for f, k in zip(fields[1:], keys)))
         where.append(here)
     if not rows:
         raise FileFormatError("empty: no lines 'type x0 y0 x1 y1'", where=name)
@@ -365,7 +372,8 @@ def _proxy_values(el: ET.Element, here: str, name: str, source_line: dict[ET.Ele
         if len(children) != 1 or children[0].tag not in _NUMERIC_TAGS or len(children[0]):
             got = ", ".join(f"<{c.tag}>" for c in children) or "nothing"
             raise FileFormatError(
-                f"{here}: property {key!r} holds {got}, expected one <{'int' if key == 'type' else 'double'}>",
+                f"{here}: property {key!r} holds {got}, "
+                f"expected one <{'int' if key == 'type' else 'double'}>",
                 where=name,
             )
         values[key] = (children[0].text or "").strip()

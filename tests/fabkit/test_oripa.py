@@ -59,7 +59,8 @@ def mismatch(a: CreasePattern, b: CreasePattern, atol: float, angles: bool = Tru
     within ``atol``, then the same edges with the same assignments (and fold angles), the
     same faces."""
     if (a.num_vertices, a.num_edges, a.num_faces) != (b.num_vertices, b.num_edges, b.num_faces):
-        return f"counts {a.num_vertices, a.num_edges, a.num_faces} != {b.num_vertices, b.num_edges, b.num_faces}"
+        sizes = lambda cp: (cp.num_vertices, cp.num_edges, cp.num_faces)  # noqa: E731
+        return f"counts {sizes(a)} != {sizes(b)}"
     dist, to_b = cKDTree(b.vertices_coords).query(a.vertices_coords)
     if dist.max() > atol or len(set(to_b.tolist())) != a.num_vertices:
         return f"vertices do not match within {atol:g} (worst {dist.max():g})"
@@ -96,7 +97,8 @@ def test_square_base_counts_by_hand():
 
 def test_square_base_opx_reads_as_the_cp_and_reports_its_auxiliary_line():
     from_opx, notes = warned(AuxiliaryLinesWarning, read_oripa, DATA / "square_base.opx")
-    assert len(notes) == 1 and notes[0].endswith("square_base.opx: skipped 1 line(s) that are not creases: 1 auxiliary (type 0)")
+    assert len(notes) == 1
+    assert notes[0].endswith("square_base.opx: skipped 1 line(s) that are not creases: 1 auxiliary (type 0)")
     assert mismatch(from_opx, read(DATA / "square_base.cp"), 1e-12) is None
 
 
@@ -106,12 +108,15 @@ def test_asymmetric_file_lands_where_oripa_shows_it():
     cp = read(DATA / "asymmetric.cp")
     xy = cp.vertices_coords
     degree = {tuple(p): int(d) for p, d in zip(xy.tolist(), cp.vertex_fans.degrees)}
-    assert degree == {(-200.0, 200.0): 3, (200.0, 0.0): 3, (200.0, 200.0): 2, (-200.0, -200.0): 2, (200.0, -200.0): 2}
+    assert degree == {
+        (-200.0, 200.0): 3, (200.0, 0.0): 3, (200.0, 200.0): 2, (-200.0, -200.0): 2, (200.0, -200.0): 2,
+    }  # fmt: skip
     (crease,) = np.flatnonzero(cp.edges_assignment == "V")
     assert {tuple(p) for p in xy[cp.edges_vertices[crease]].tolist()} == {(-200.0, 200.0), (200.0, 0.0)}
     small = int(np.argmin(cp.faces_area))
     assert cp.faces_area[small] == pytest.approx(40000.0)
-    assert {tuple(p) for p in xy[cp.faces_list[small]].tolist()} == {(-200.0, 200.0), (200.0, 200.0), (200.0, 0.0)}
+    corners = {tuple(p) for p in xy[cp.faces_list[small]].tolist()}
+    assert corners == {(-200.0, 200.0), (200.0, 200.0), (200.0, 0.0)}
 
 
 def test_written_file_has_oripa_axes_read_independently(tmp_path):
@@ -154,7 +159,8 @@ def test_unassigned_cut_and_flat_edges(tmp_path):
     assert mismatch(read(written(cp, tmp_path / "u.cp")), cp, 1e-12) is None
     # F is written as an auxiliary line: the writer says so, the reader skips it
     sheet = grid(2, 2, 100.0, interior="F")  # interior edges 2, 3 (y = 100) and 7, 10 (x = 100)
-    flat = sheet.with_changes(edges_assignment=np.where(np.isin(np.arange(12), [7, 10]), "V", sheet.edges_assignment))
+    valley = np.isin(np.arange(12), [7, 10])
+    flat = sheet.with_changes(edges_assignment=np.where(valley, "V", sheet.edges_assignment))
     with pytest.warns(LossyWriteWarning, match="2 F/J edge"):
         write_cp(tmp_path / "f.cp", flat)
     back, notes = warned(AuxiliaryLinesWarning, read_oripa, tmp_path / "f.cp")
@@ -170,7 +176,8 @@ def test_cut_line_inside_the_sheet_is_a_slit(tmp_path):
     )
     cp = read(path)
     (slit,) = np.flatnonzero(cp.edges_assignment == "C")
-    assert {tuple(p) for p in cp.vertices_coords[cp.edges_vertices[slit]].tolist()} == {(-200.0, -50.0), (0.0, -50.0)}
+    ends = {tuple(p) for p in cp.vertices_coords[cp.edges_vertices[slit]].tolist()}
+    assert ends == {(-200.0, -50.0), (0.0, -50.0)}
     assert (cp.edges_faces[slit] >= 0).all() and cp.num_faces == 3
     assert mismatch(read(written(cp, tmp_path / "again.cp")), cp, 1e-12) is None
 
@@ -178,7 +185,8 @@ def test_cut_line_inside_the_sheet_is_a_slit(tmp_path):
 def test_other_frame_units_are_written_in_mm(tmp_path):
     cp = square_twist().with_changes(frame_unit="cm")
     back = read(written(cp, tmp_path / "cm.cp"))
-    assert mismatch(back, cp.with_changes(vertices_coords=cp.vertices_coords * 10.0, frame_unit="mm"), 1e-9) is None
+    in_mm = cp.with_changes(vertices_coords=cp.vertices_coords * 10.0, frame_unit="mm")
+    assert mismatch(back, in_mm, 1e-9) is None
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False))
@@ -247,11 +255,14 @@ SHEET = "1 -200 -200 200 -200\n1 200 -200 200 200\n1 200 200 -200 200\n1 -200 20
 
 
 def opx(*proxies: str, doctype: str = "") -> str:
-    items = "".join(f'<void index="{i}"><object class="oripa.OriLineProxy">{p}</object></void>' for i, p in enumerate(proxies))
+    wrap = '<void index="{}"><object class="oripa.OriLineProxy">{}</object></void>'
+    items = "".join(wrap.format(i, p) for i, p in enumerate(proxies))
     return (
-        f'<?xml version="1.0" encoding="UTF-8"?>{doctype}\n<java version="1.8.0" class="java.beans.XMLDecoder">\n'
+        f'<?xml version="1.0" encoding="UTF-8"?>{doctype}\n'
+        '<java version="1.8.0" class="java.beans.XMLDecoder">\n'
         f' <object class="oripa.DataSet"><void property="lines">\n'
-        f'  <array class="oripa.OriLineProxy" length="{len(proxies)}">\n{items}\n  </array></void>\n </object>\n</java>\n'
+        f'  <array class="oripa.OriLineProxy" length="{len(proxies)}">\n{items}\n'
+        "  </array></void>\n </object>\n</java>\n"
     )
 
 
@@ -260,6 +271,8 @@ def prop(key: str, value: str, tag: str = "double") -> str:
 
 
 CREASE = prop("type", "2", "int") + prop("x0", "-200") + prop("x1", "200")
+LAUGHS = '<!DOCTYPE java [<!ENTITY a "aaaa"><!ENTITY b "&a;&a;">]>'
+EXTERNAL = '<!DOCTYPE java [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
 
 BAD = [
     ("empty.cp", "", "empty"),
@@ -276,12 +289,12 @@ BAD = [
     ("aux_only.cp", "0 0 0 1 1\n0 1 1 2 2\n", "no creases: the file has 2 auxiliary line(s)"),
     ("sheet_only.cp", SHEET, "no creases: the file has 4 cut/boundary line(s)"),
     ("unclosed.opx", '<java><object class="oripa.DataSet">', "malformed XML"),
-    ("laughs.opx", opx(CREASE, doctype='<!DOCTYPE java [<!ENTITY a "aaaa"><!ENTITY b "&a;&a;">]>'), "XML line 1: DOCTYPE"),
-    ("external.opx", opx(CREASE, doctype='<!DOCTYPE java [<!ENTITY x SYSTEM "file:///etc/passwd">]>'), "DOCTYPE"),
+    ("laughs.opx", opx(CREASE, doctype=LAUGHS), "XML line 1: DOCTYPE"),
+    ("external.opx", opx(CREASE, doctype=EXTERNAL), "DOCTYPE"),
     ("svg.opx", '<svg xmlns="http://www.w3.org/2000/svg"/>', "not an ORIPA .opx file: the root is <svg"),
     ("nolines.opx", '<java><object class="oripa.DataSet"/></java>', "no lines"),
-    ("word.opx", opx(CREASE, prop("x0", "abc")), "line 2 of the lines array (XML line 5): x0 'abc' is not a number"),
-    ("type.opx", opx(prop("type", "5", "int")), "line 1 of the lines array (XML line 5): unknown line type 5"),
+    ("word.opx", opx(CREASE, prop("x0", "abc")), "line 2 of the lines array (XML line 5): x0 'abc' is not a"),
+    ("type.opx", opx(prop("type", "5", "int")), "line 1 of the lines array (XML line 5): unknown line type"),
     ("property.opx", opx(CREASE + prop("colour", "1")), "unknown property 'colour'"),
     ("string.opx", opx(prop("x0", "1", "string")), "property 'x0' holds <string>, expected one <double>"),
     ("twice.opx", opx(CREASE + prop("x0", "1")), "property 'x0' given twice"),
@@ -310,7 +323,8 @@ def test_missing_file(tmp_path):
 
 def test_opx_line_given_by_reference_counts_again(tmp_path):
     path = tmp_path / "ref.opx"
-    text = opx(CREASE).replace('<object class="oripa.OriLineProxy">', '<object class="oripa.OriLineProxy" id="L0">')
+    proxy = '<object class="oripa.OriLineProxy">'
+    text = opx(CREASE).replace(proxy, proxy[:-1] + ' id="L0">')
     path.write_text(text.replace("</array>", '<void index="1"><object idref="L0"/></void></array>'))
     lines = read_oripa_lines(path)
     assert lines.types.tolist() == [2, 2]
