@@ -23,7 +23,7 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
-from fabkit.errors import FileFormatError, InvalidPattern
+from fabkit.errors import FileFormatError, InvalidPattern, index_list
 from fabkit.io.atomic import atomic_open
 from fabkit.io.jsonfile import read_json
 from fabkit.model import (
@@ -200,6 +200,14 @@ def crease_pattern_from_frame(frame: Mapping[str, Any], *, where: str = "FOLD") 
         raise FileFormatError(f"edges_assignment[{bad}] is {assignment[bad]!r}, not one letter", where=where)
     assignment = np.asarray(assignment, dtype="<U1")
     angles = _fold_angles_degrees(frame, np.char.upper(assignment), where)
+    joins = np.flatnonzero((np.char.upper(assignment) == "J") & (angles != 0))
+    if len(joins):
+        raise InvalidPattern(
+            f"edges {index_list(joins)} are joins (J: their faces are one face) but have edges_foldAngle "
+            f"{np.degrees(angles[joins[0]]):g} deg; a join does not fold",
+            edges=joins,
+            where=where,
+        )
     if faces is not None:
         n = len(coords)
         wrong = (faces >= n).any(axis=1)
@@ -227,7 +235,28 @@ def crease_pattern_from_frame(frame: Mapping[str, Any], *, where: str = "FOLD") 
 
 
 def crease_pattern_index(data: Mapping[str, Any]) -> int:
-    """Index of the frame that holds the flat crease pattern."""
+    """Index of the frame that holds the flat crease pattern.
+
+    Raises FileFormatError when there is none (every frame folded); such files
+    are read by unfolding (:func:`read_folded`).
+    """
+    index = _pattern_index(data)
+    if index is None:
+        raise FileFormatError("no flat crease pattern in the file (no frame classed creasePattern, no flat frame)")
+    return index
+
+
+def _is_flat(coords: np.ndarray) -> bool:
+    return coords.ndim == 2 and len(coords) > 0 and (coords.shape[1] == 2 or bool(np.allclose(coords[:, 2:], 0)))
+
+
+def _pattern_index(data: Mapping[str, Any]) -> int | None:
+    """The crease pattern's frame: classed ``creasePattern``, else the first flat frame; None if all are folded.
+
+    A flat frame classed ``foldedForm`` is a crease pattern only if it reads
+    as one: a flat-folded form (faces on each other, vertices at one point,
+    faces listed both ways round) is folded.
+    """
     classes = frames_classes(data)
     for i, c in enumerate(classes):
         if "creasePattern" in c:
@@ -235,24 +264,87 @@ def crease_pattern_index(data: Mapping[str, Any]) -> int:
     for i in range(len(classes)):
         frame = resolve_frame(data, i)
         coords = np.asarray(frame.get("vertices_coords") or [], dtype=float)
-        if coords.ndim == 2 and (coords.shape[1] == 2 or np.allclose(coords[:, 2:], 0)):
-            return i
-    raise FileFormatError("no flat crease pattern in the file (no frame classed creasePattern, no flat frame)")
+        if not _is_flat(coords):
+            continue
+        if "foldedForm" in classes[i] and not _reads_as_pattern(frame):
+            continue
+        return i
+    return None
+
+
+def _reads_as_pattern(frame: Mapping[str, Any]) -> bool:
+    """True if a flat frame is a valid crease pattern with its faces all listed one way round."""
+    try:
+        coords = _array(frame, "vertices_coords", np.float64, "FOLD", width=2)
+        faces = _faces(frame, "FOLD")
+        if faces is not None and len(faces) and coords is not None and (faces < len(coords)).all():
+            area = polygon_signed_areas(coords[:, :2], faces)
+            if (area > 0).any() and (area < 0).any():
+                return False
+        crease_pattern_from_frame(frame)
+    except (InvalidPattern, FileFormatError):
+        return False
+    return True
+
+
+def _frame_name(data: Mapping[str, Any], index: int) -> str:
+    frames = [data] + list(data.get("file_frames") or [])
+    title = frames[index].get("frame_title") if isinstance(frames[index], dict) else None
+    name = "the key frame (frame 0)" if index == 0 else f"frame {index} (file_frames[{index - 1}])"
+    return f"{name}{f' {title!r}' if title else ''}"
+
+
+def validate_frames(data: Mapping[str, Any], where: str = "FOLD") -> None:
+    """Every frame's ``vertices_*``, ``edges_*``, ``faces_*`` arrays have one entry per vertex, edge, face.
+
+    Counts come from the (resolved) frame's ``vertices_coords``,
+    ``edges_vertices`` and ``faces_vertices``. Raises FileFormatError naming
+    the frame and the key.
+    """
+    for i in range(frame_count(data)):
+        frame = resolve_frame(data, i)
+        counts = {}
+        for prefix, key, noun in (
+            ("vertices_", "vertices_coords", "vertices"),
+            ("edges_", "edges_vertices", "edges"),
+            ("faces_", "faces_vertices", "faces"),
+        ):
+            if isinstance(frame.get(key), list):
+                counts[prefix] = (len(frame[key]), key, noun)
+        for k, value in frame.items():
+            prefix = next((p for p in counts if k.startswith(p)), None)
+            if prefix is None or not isinstance(value, list):
+                continue
+            n, defining, noun = counts[prefix]
+            if len(value) != n:
+                raise FileFormatError(
+                    f"{_frame_name(data, i)}: {k} has {len(value)} entries for its {n} {noun} (from {defining})",
+                    where=where,
+                )
 
 
 def read_crease_pattern(source: PathLike | Mapping[str, Any]) -> CreasePattern:
     """The flat crease pattern of a FOLD file (path or mapping).
 
     File-level keys are kept in the pattern's metadata so that
-    ``write_crease_pattern`` writes them back.
+    ``write_crease_pattern`` writes them back. A file whose frames are all
+    folded gives the crease pattern its folded form unfolds to
+    (:func:`read_folded`).
     """
     where = str(source) if not isinstance(source, Mapping) else "FOLD"
     data = load_fold(source)
     try:
-        index = crease_pattern_index(data)
+        validate_frames(data, where)
+        index = _pattern_index(data)
+        if index is None:
+            return _read_folded_only(data, where)[0]
         frame = resolve_frame(data, index)
     except FileFormatError as err:
-        raise FileFormatError(str(err), where=where) from None
+        raise FileFormatError(str(err).removeprefix(f"{where}: "), where=where) from None
+    return _pattern_from(data, index, frame, where)
+
+
+def _pattern_from(data: Mapping[str, Any], index: int, frame: dict[str, Any], where: str) -> CreasePattern:
     if index == 0:
         frame.update({k: v for k, v in data.items() if k.startswith("file_")})
         if not frame.get("file_frames"):
@@ -263,41 +355,326 @@ def read_crease_pattern(source: PathLike | Mapping[str, Any]) -> CreasePattern:
 
 
 def read_folded(source: PathLike | Mapping[str, Any]) -> tuple[CreasePattern, list[FoldedState]]:
-    """The crease pattern and every folded state (``foldedForm`` frames with 3D coordinates).
+    """The crease pattern and every folded state (``foldedForm`` frames, or 3D coordinates).
 
     States come in frame order; the key frame, if folded, comes last when the
     file was written by fabkit (its ``fabkit:percent`` is the largest), so
     states are sorted by ``fabkit:percent`` where every state has one.
+
+    A file without a crease pattern (every frame folded, as from other tools)
+    is unfolded (:func:`fabkit.unfold.unfold`): the crease pattern is the
+    sheet the folded key frame lays flat to, with the key frame's fold angles
+    as its targets, and the key frame is the last state.
+
+    Raises:
+        FileFormatError: a frame whose arrays disagree with its vertex, edge
+            or face count, or a folded frame whose vertex count is not the
+            crease pattern's (naming the frame and the key).
+        InvalidPattern: a folded form that does not unfold (see
+            :func:`fabkit.unfold.unfold`) or whose fold angles and
+            assignments contradict its geometry (naming the edge).
     """
     where = str(source) if not isinstance(source, Mapping) else "FOLD"
     data = load_fold(source)
-    cp = read_crease_pattern(data)
-    cp_index = crease_pattern_index(data)
+    try:
+        validate_frames(data, where)
+        cp_index = _pattern_index(data)
+        if cp_index is None:
+            return _read_folded_only(data, where)
+        cp = _pattern_from(data, cp_index, resolve_frame(data, cp_index), where)
+        states = _states(data, cp, cp_index, where)
+    except FileFormatError as err:
+        raise FileFormatError(str(err).removeprefix(f"{where}: "), where=where) from None
+    return cp, states
+
+
+def _states(data: Mapping[str, Any], cp: CreasePattern, cp_index: int, where: str) -> list[FoldedState]:
+    """Folded states of every frame but the crease pattern's: classed foldedForm, or 3D and not flat."""
     states: list[FoldedState] = []
     for i, classes in enumerate(frames_classes(data)):
         if i == cp_index:
             continue
         frame = resolve_frame(data, i)
-        coords = np.asarray(frame.get("vertices_coords") or [], dtype=float)
-        if coords.shape != (cp.num_vertices, 3) and not ("foldedForm" in classes and coords.shape[0] == cp.num_vertices):
+        raw_coords = frame.get("vertices_coords")
+        if not isinstance(raw_coords, list) or not raw_coords:
             continue
+        coords = _array(frame, "vertices_coords", np.float64, where)
+        if coords.ndim != 2 or coords.shape[1] not in (2, 3):
+            raise FileFormatError(f"{_frame_name(data, i)}: vertices_coords must be [x, y, z] rows", where=where)
+        if "foldedForm" not in classes and _is_flat(coords):
+            continue  # another flat frame (a second pattern, a graph): not a state
         if coords.shape[0] != cp.num_vertices:
             raise FileFormatError(
-                f"frame {i} has {coords.shape[0]} vertices, the crease pattern {cp.num_vertices}", where=where
+                f"{_frame_name(data, i)}: vertices_coords has {coords.shape[0]} vertices, "
+                f"the crease pattern ({_frame_name(data, cp_index)}) {cp.num_vertices}",
+                where=where,
             )
         raw = frame.get("edges_foldAngle")
-        angles = (
-            np.radians(np.array([0.0 if a is None else float(a) for a in raw]))
-            if isinstance(raw, list) and len(raw) == cp.num_edges
-            else None
-        )
+        if isinstance(raw, list) and len(raw) != cp.num_edges:
+            raise FileFormatError(
+                f"{_frame_name(data, i)}: edges_foldAngle has {len(raw)} entries, "
+                f"the crease pattern {cp.num_edges} edges",
+                where=where,
+            )
+        angles = np.radians(np.array([0.0 if a is None else float(a) for a in raw])) if isinstance(raw, list) else None
         percent = frame.get("fabkit:percent")
         if percent is None and angles is not None:
             percent = fold_percent(angles, cp.edges_foldAngle)  # files from elsewhere carry no percent
         states.append(FoldedState(cp, coords, angles, None if percent is None else float(percent)))
     if states and all(s.percent is not None for s in states):
         states.sort(key=lambda s: s.percent)
+    return states
+
+
+# --------------------------------------------------------- folded form only
+ANGLE_TOLERANCE_DEG = 0.5
+"""How far (degrees) a file's edges_foldAngle, or its M/V sign, may disagree with the geometry of its faces."""
+
+
+def _read_folded_only(data: Mapping[str, Any], where: str) -> tuple[CreasePattern, list[FoldedState]]:
+    """Crease pattern and states of a file whose frames are all folded: unfold the key frame."""
+    n = frame_count(data)
+    key = next(
+        (i for i in range(n) if isinstance(resolve_frame(data, i).get("faces_vertices"), list)),
+        None,
+    )
+    if key is None:
+        raise FileFormatError(
+            "no flat crease pattern in the file, and no folded frame with faces_vertices to unfold", where=where
+        )
+    frame = resolve_frame(data, key)
+    extra = {k: v for k, v in data.items() if k.startswith("file_") and k != "file_frames"}
+    cp, state = crease_pattern_from_folded_frame(frame, file_keys=extra, where=where)
+    states = [state]
+    for i in range(n):
+        if i == key:
+            continue
+        other = resolve_frame(data, i)
+        if not isinstance(other.get("vertices_coords"), list):
+            continue
+        coords = _array(other, "vertices_coords", np.float64, where)
+        if coords.ndim != 2 or coords.shape[0] != cp.num_vertices:
+            raise FileFormatError(
+                f"{_frame_name(data, i)}: vertices_coords has {coords.shape[0]} vertices, "
+                f"the unfolded {_frame_name(data, key)} {cp.num_vertices}",
+                where=where,
+            )
+        from fabkit.unfold import dihedral_angles
+
+        raw = other.get("edges_foldAngle")
+        if isinstance(raw, list) and len(raw) == cp.num_edges:
+            angles = np.radians(np.array([0.0 if a is None else float(a) for a in raw]))
+        else:
+            angles, _ = dihedral_angles(coords, cp.faces_vertices, cp.edges_vertices, cp.edges_faces)
+            angles = np.where(cp.boundary_edges, 0.0, angles)
+        states.append(FoldedState(cp, coords, angles, float(fold_percent(angles, cp.edges_foldAngle))))
+    states.sort(key=lambda s: s.percent)
     return cp, states
+
+
+def crease_pattern_from_folded_frame(
+    frame: Mapping[str, Any],
+    *,
+    file_keys: Mapping[str, Any] | None = None,
+    rel_tol: float | None = None,
+    where: str = "FOLD",
+) -> tuple[CreasePattern, FoldedState]:
+    """The crease pattern a folded frame unfolds to, and the frame as its folded state.
+
+    The pattern keeps the frame's vertex, edge and face indices (faces listed
+    clockwise relative to the rest are reversed, ``faceOrders`` follow them).
+    Its target ``edges_foldAngle`` are the folded angles: the file's where it
+    gives them (checked against the faces within
+    :data:`ANGLE_TOLERANCE_DEG`), else the dihedral angles of the faces.
+    Assignments are the file's; ``U`` or none become ``B`` (one face), ``F``
+    (flat within the unfolding's angle tolerance), ``V`` or ``M`` (sign of the
+    angle). ``J`` edges must be flat and get angle 0; ``C`` edges are slits.
+    Faces lying on each other (+-180 deg) take their sign from the file's
+    angle, assignment, or ``faceOrders``; with none of these the edge is refused.
+    """
+    from fabkit.unfold import DEFAULT_REL_TOL, mirror, unfold
+
+    coords = _array(frame, "vertices_coords", np.float64, where)
+    if coords is None or coords.ndim != 2 or coords.shape[1] not in (2, 3) or not len(coords):
+        raise FileFormatError("the folded frame's vertices_coords must be [x, y, z] rows", where=where)
+    if coords.shape[1] == 2:
+        coords = np.column_stack([coords, np.zeros(len(coords))])
+    if not np.isfinite(coords).all():
+        bad = np.flatnonzero(~np.isfinite(coords).all(axis=1))
+        raise InvalidPattern(f"folded vertices {bad.tolist()[:8]} are not finite", vertices=bad, where=where)
+    faces = _faces(frame, where)
+    if faces is None or not len(faces):
+        raise FileFormatError("a folded form without faces_vertices cannot be unfolded", where=where)
+    if (faces >= len(coords)).any():
+        bad = int(np.flatnonzero((faces >= len(coords)).any(axis=1))[0])
+        raise InvalidPattern(f"face {bad} refers to a vertex beyond the {len(coords)} there are", faces=(bad,), where=where)
+    edges, assignment = _edges_and_assignment(frame, faces, where)
+    given = assignment is not None
+    assign = np.char.upper(assignment) if given else np.full(len(edges), "U")
+    file_deg = _optional_degrees(frame, len(edges), where)
+    u = unfold(coords, faces, edges, np.isin(assign, ["B", "C"]), rel_tol=rel_tol or DEFAULT_REL_TOL, where=where)
+    if _names_other_side(u, assign, file_deg):
+        u = mirror(u)
+    orders = _face_orders(frame.get("faceOrders"), u.faces_reversed, where)
+    angles, target, assign = _folded_angles(u, edges, assign, file_deg, orders, where)
+
+    metadata = {k: v for k, v in frame.items() if k not in MODELED_KEYS and k not in ("frame_inherit", "frame_parent")}
+    if orders is not None:
+        metadata["faceOrders"] = orders
+    metadata.update(file_keys or {})
+    try:
+        cp = CreasePattern(
+            u.vertices_coords,
+            edges,
+            assign,
+            target,
+            u.faces_vertices,
+            frame_unit=str(frame.get("frame_unit") or "mm"),
+            metadata=metadata,
+        )
+    except InvalidPattern as err:
+        raise type(err)(
+            f"the unfolded sheet is not a valid crease pattern: {err}",
+            vertices=err.vertices, edges=err.edges, faces=err.faces, where=where,
+        ) from None
+    percent = float(fold_percent(angles, target))
+    return cp, FoldedState(cp, coords, angles, percent)
+
+
+def _edges_and_assignment(frame: Mapping[str, Any], faces: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """edges_vertices (E, 2) int and the file's assignments (E,) or None; edges from faces when absent."""
+    edges = _array(frame, "edges_vertices", np.float64, where, width=2)
+    assignment = frame.get("edges_assignment")
+    if edges is None:
+        edges, derived = _edges_from_faces(faces)
+        assignment = derived if assignment is None else assignment
+    if edges.size and (edges != np.round(edges)).any():
+        raise FileFormatError("edges_vertices must hold integer vertex indices", where=where)
+    edges = edges.astype(np.int64).reshape(-1, 2)
+    if assignment is None:
+        return edges, None
+    if not isinstance(assignment, (list, np.ndarray)) or len(assignment) != len(edges):
+        raise FileFormatError(f"edges_assignment must have one entry per edge ({len(edges)})", where=where)
+    if not all(isinstance(a, str) and len(a) == 1 for a in assignment):
+        bad = next(i for i, a in enumerate(assignment) if not (isinstance(a, str) and len(a) == 1))
+        raise FileFormatError(f"edges_assignment[{bad}] is {assignment[bad]!r}, not one letter", where=where)
+    return edges, np.asarray(assignment, dtype="<U1")
+
+
+def _optional_degrees(frame: Mapping[str, Any], n_edges: int, where: str) -> np.ndarray:
+    """edges_foldAngle (E,) degrees, NaN where the file gives none."""
+    raw = frame.get("edges_foldAngle")
+    if raw is None:
+        return np.full(n_edges, np.nan)
+    if not isinstance(raw, list) or len(raw) != n_edges:
+        raise FileFormatError(f"edges_foldAngle must have one entry per edge ({n_edges})", where=where)
+    try:
+        return np.array([np.nan if a is None else float(a) for a in raw])
+    except (TypeError, ValueError):
+        raise FileFormatError("edges_foldAngle must hold numbers (degrees)", where=where) from None
+
+
+def _names_other_side(u, assign: np.ndarray, file_deg: np.ndarray) -> bool:
+    """True if the file's M/V signs (and angles) disagree with every fold: its faces name the other side the top."""
+    tol = np.radians(ANGLE_TOLERANCE_DEG)
+    folded = ~u.flat_folded & (np.abs(u.fold_angles) > tol)
+    sign = np.where(assign == "V", 1.0, np.where(assign == "M", -1.0, 0.0))
+    sign = np.where(np.isfinite(file_deg) & (np.abs(file_deg) > ANGLE_TOLERANCE_DEG), np.sign(file_deg), sign)
+    use = folded & (sign != 0)
+    agree = int((np.sign(u.fold_angles[use]) == sign[use]).sum())
+    return agree == 0 and int(use.sum()) > 0
+
+
+def _face_orders(raw: Any, reversed_faces: np.ndarray, where: str) -> list | None:
+    """faceOrders with the sign flipped where the face ``g`` of ``[f, g, s]`` was reversed (its normal turned)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, list) or not all(isinstance(t, list) and len(t) == 3 for t in raw):
+        raise FileFormatError("faceOrders must be a list of [f, g, s] triples", where=where)
+    if not reversed_faces.any():
+        return raw
+    out = []
+    for f, g, s in raw:
+        flip = isinstance(g, int) and 0 <= g < len(reversed_faces) and reversed_faces[g] and isinstance(s, (int, float))
+        out.append([f, g, -s if flip else s])
+    return out
+
+
+def _folded_angles(u, edges: np.ndarray, assign: np.ndarray, file_deg: np.ndarray, orders: list | None, where: str):
+    """State angles (E,), target angles (E,) radians and final assignments (E,) of an unfolded form."""
+    tol_deg = ANGLE_TOLERANCE_DEG
+    geom = u.fold_angles.copy()
+    two = (u.edges_faces >= 0).all(axis=1)
+    assign = assign.copy()
+    assign[~two & np.isin(assign, ["U"])] = "B"
+    # faces on each other: the sign comes from the file
+    for e in np.flatnonzero(u.flat_folded):
+        sign = 0.0
+        if np.isfinite(file_deg[e]) and abs(file_deg[e]) > tol_deg:
+            sign = float(np.sign(file_deg[e]))
+        elif assign[e] in ("M", "V"):
+            sign = 1.0 if assign[e] == "V" else -1.0
+        else:
+            sign = _order_sign(orders, int(u.edges_faces[e, 0]), int(u.edges_faces[e, 1]))
+        if sign == 0.0 or assign[e] in ("F", "J"):
+            faces_e = f"its faces {int(u.edges_faces[e, 0])} and {int(u.edges_faces[e, 1])} are folded flat onto each other"
+            raise InvalidPattern(
+                f"edge {e} is assigned {assign[e]} (flat) but {faces_e}"
+                if assign[e] in ("F", "J")
+                else f"edge {e}: {faces_e} and the file does not say which way "
+                "(no M/V assignment, edges_foldAngle or faceOrders)",
+                edges=(e,),
+                where=where,
+            )
+        geom[e] = sign * np.pi
+    geom_deg = np.degrees(geom)
+    bent = np.abs(geom_deg) > tol_deg
+    wrong = np.flatnonzero(bent & (assign == "J"))
+    if len(wrong):
+        e = int(wrong[0])
+        raise InvalidPattern(
+            f"edge {e} is a join (J: its faces are one face) but its faces meet at a fold of {geom_deg[e]:.4g} deg",
+            edges=(e,),
+            where=where,
+        )
+    for letter, sign, name in (("M", -1, "mountain"), ("V", 1, "valley")):
+        wrong = np.flatnonzero((assign == letter) & bent & (np.sign(geom_deg) != sign))
+        if len(wrong):
+            e = int(wrong[0])
+            raise InvalidPattern(
+                f"edge {e} is assigned {letter} ({name}) but its faces fold it by {geom_deg[e]:+.4g} deg "
+                f"(valley positive; {len(wrong)} such edge{'s' if len(wrong) > 1 else ''})",
+                edges=wrong,
+                where=where,
+            )
+    given = np.isfinite(file_deg) & two & ~np.isin(assign, ["B", "C"])
+    diff = np.abs((file_deg - geom_deg + 180.0) % 360.0 - 180.0)
+    wrong = np.flatnonzero(given & (diff > tol_deg))
+    if len(wrong):
+        e = int(wrong[np.argmax(diff[wrong])])
+        raise InvalidPattern(
+            f"edge {e}: edges_foldAngle is {file_deg[e]:g} deg but its faces meet at a fold of {geom_deg[e]:.4g} deg "
+            f"(tolerance {tol_deg:g} deg; {len(wrong)} such edge{'s' if len(wrong) > 1 else ''})",
+            edges=wrong,
+            where=where,
+        )
+    angles = np.where(given, np.radians(np.clip(file_deg, -180.0, 180.0)), geom)
+    angles = np.where(np.isin(assign, ["B", "C", "J"]) | ~two, 0.0, angles)
+    undecided = assign == "U"
+    flat = np.abs(angles) <= u.angle_tolerance
+    assign[undecided & flat] = "F"
+    assign[undecided & ~flat & (angles > 0)] = "V"
+    assign[undecided & ~flat & (angles < 0)] = "M"
+    target = np.where(assign == "F", 0.0, angles)
+    return angles, target, assign
+
+
+def _order_sign(orders: list | None, left: int, right: int) -> float:
+    """+1 (valley) if faceOrders put one face of a flat fold on the other's top side, -1 below, 0 unknown."""
+    for f, g, s in orders or ():
+        if {f, g} == {left, right} and s in (1, -1):
+            return float(s)
+    return 0.0
 
 
 # ------------------------------------------------------------------ writing
@@ -371,8 +748,10 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
     cp = motion.crease_pattern
     final = motion.state(len(motion) - 1)
     data = _file_header(cp, ["singleModel", "animation"] if len(motion) > 1 else ["singleModel"])
-    key = {k: v for k, v in crease_pattern_frame(cp).items() if k != "frame_classes"}
-    key["frame_classes"] = ["foldedForm"]
+    key = crease_pattern_frame(cp)
+    classes = key.pop("frame_classes", None)
+    # the classes of a folded frame read from a file (folded-only files) stay; a pattern's become foldedForm
+    key["frame_classes"] = list(classes) if isinstance(classes, list) and "foldedForm" in classes else ["foldedForm"]
     key["vertices_coords"] = final.vertices_coords
     key["edges_foldAngle"] = _degrees(final.edges_foldAngle)
     if final.percent is not None and math.isfinite(final.percent):
