@@ -31,7 +31,26 @@ pattern_app = typer.Typer(
 )
 app.add_typer(pattern_app, name="pattern")
 
-OUTPUT_HELP = "Output file: .fold, .svg, .obj or .stl by suffix."
+OUTPUT_HELP = "Output file: .fold, .svg, .cp (ORIPA), .obj or .stl by suffix."
+INPUT_HELP = "Crease pattern or folded state: .fold, .svg (Origami Simulator colours), .cp or .opx (ORIPA)"
+TOL_HELP = (
+    "Drawing tolerance for .svg/.cp/.opx, in the drawing's units (mm for SVG): ends closer than this are one "
+    "point, an end this close to a line splits it. Default: 1e-4 of the drawing's diagonal, at most 1/8 of "
+    "its shortest stroke. FOLD files keep their own topology."
+)
+
+
+def _tol_option() -> Any:
+    return typer.Option(None, "--tol", help=TOL_HELP)
+
+
+def _checked_tol(tol: Optional[float]) -> Optional[float]:
+    """The ``--tol`` value, refused unless a positive finite number."""
+    import math
+
+    if tol is not None and not (math.isfinite(tol) and tol > 0):
+        raise InputError(f"must be a positive number, got {tol:g}", where="--tol")
+    return tol
 
 
 def _echo_err(message: str) -> None:
@@ -112,8 +131,9 @@ _register_patterns()
 # ----------------------------------------------------------------- convert
 @app.command()
 def convert(
-    source: Path = typer.Argument(..., metavar="IN", help="Input: .fold or .svg"),
+    source: Path = typer.Argument(..., metavar="IN", help=INPUT_HELP),
     target: Path = typer.Argument(..., metavar="OUT", help=OUTPUT_HELP),
+    tol: Optional[float] = _tol_option(),
 ) -> None:
     """Convert between formats.
 
@@ -124,10 +144,11 @@ def convert(
     Examples:
       fabkit convert cp.svg cp.fold
       fabkit convert folded.fold folded.obj
+      fabkit convert drawing.cp cp.fold --tol 0.05
     """
     from fabkit.io import read, write
 
-    obj = read(source)
+    obj = read(source, tolerance=_checked_tol(tol))
     write(target, obj)
     typer.echo(f"{source} -> {target}")
 
@@ -135,13 +156,14 @@ def convert(
 # ------------------------------------------------------------------- check
 @app.command()
 def check(
-    source: Path = typer.Argument(..., metavar="IN", help="A crease pattern or folded state: .fold or .svg"),
+    source: Path = typer.Argument(..., metavar="IN", help=INPUT_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
     angle_tolerance: float = typer.Option(0.01, "--angle-tol", help="Angle tolerance, degrees."),
     relative_tolerance: float = typer.Option(1e-6, "--rel-tol", help="Planarity / isometry tolerance, relative."),
     rigid_dof: Optional[bool] = typer.Option(
         None, "--dof/--no-dof", help="Rigid DOF of a folded state (rank of C) [default: up to 50,000 columns]."
     ),
+    tol: Optional[float] = _tol_option(),
 ) -> None:
     """Check Kawasaki, Maekawa, developability, (folded) planarity and isometry, DOF.
 
@@ -156,14 +178,19 @@ def check(
 
     from fabkit.checks import check_all
     from fabkit.io import read
-    from fabkit.model import Motion
+    from fabkit.model import CreasePattern, Motion
 
-    obj = read(source)
+    for name, value in (("--angle-tol", angle_tolerance), ("--rel-tol", relative_tolerance)):
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"must be a positive number, got {value:g}", where=name)
+    obj = read(source, tolerance=_checked_tol(tol))
     target = obj.final if isinstance(obj, Motion) else obj
     report = check_all(
         target, angle_tolerance=float(np.radians(angle_tolerance)), relative_tolerance=relative_tolerance
     )
     report["file"] = str(source)
+    cp = target if isinstance(target, CreasePattern) else target.crease_pattern
+    report["import"] = _import_report(cp)
     if isinstance(obj, Motion) and rigid_dof is not False:
         report["rigid_dof"] = _rigid_dof(target, force=bool(rigid_dof))
     if as_json:
@@ -171,6 +198,16 @@ def check(
     else:
         _print_check_table(report)
     raise typer.Exit(0 if report["ok"] else 1)
+
+
+def _import_report(cp: Any) -> dict[str, Any]:
+    """What reading the drawing did: the snapping (``fabkit:import``) and the curves (``fabkit:curves``)."""
+    out: dict[str, Any] = {}
+    for key, name in (("fabkit:import", "snapping"), ("fabkit:curves", "curves")):
+        value = cp.metadata.get(key)
+        if isinstance(value, dict):
+            out[name] = dict(value)
+    return out
 
 
 def _rigid_dof(state: Any, force: bool = False) -> dict[str, Any]:
@@ -205,6 +242,17 @@ def _print_check_table(report: dict[str, Any]) -> None:
         f"{report['file']}: {report['vertices']} vertices ({report['interior_vertices']} interior), "
         f"{report['edges']} edges ({assign}), {report['faces']} faces, {report['holes']} holes"
     )
+    snapping = report.get("import", {}).get("snapping")
+    if snapping:
+        from fabkit.planar import snap_summary
+
+        console.print(snap_summary(snapping))
+    curves = report.get("import", {}).get("curves")
+    if curves:
+        console.print(
+            f"curves: {curves.get('curved_creases', 0)} crease(s) and {curves.get('curved_boundary', 0)} "
+            f"boundary edge(s) are chords of curves; {curves.get('facet_edges_added', 0)} facet edge(s) added"
+        )
     table = Table(show_edge=False, header_style="bold")
     for col in ("check", "result", "checked", "worst", "tolerance", "offenders"):
         table.add_column(col)
@@ -251,12 +299,13 @@ def _parse_indices(text: Optional[str], option: str) -> Optional[list[int]]:
 
 @app.command("fold")
 def fold_command(
-    source: Path = typer.Argument(..., metavar="IN", help="Crease pattern: .fold or .svg"),
+    source: Path = typer.Argument(..., metavar="IN", help=INPUT_HELP),
     percent: float = typer.Option(100.0, "--percent", "-p", help="How far to fold, 0-100: the crease furthest along reaches P% of its target."),
     frames: int = typer.Option(1, "--frames", "-n", help="States to write along the motion (the last is the key frame)."),
     output: Path = typer.Option(..., "-o", "--output", help="Folded FOLD (.fold), or a mesh of the final state (.obj/.stl)."),
     rigid_facets: bool = typer.Option(False, "--rigid-facets", help="Keep F (facet) edges flat."),
     drive: Optional[str] = typer.Option(None, "--drive", help="Drive only these creases (edge indices, comma-separated)."),
+    tol: Optional[float] = _tol_option(),
 ) -> None:
     """Fold a crease pattern by rigid origami simulation (Tachi).
 
@@ -272,7 +321,7 @@ def fold_command(
     from fabkit.io import read_crease_pattern, write
     from fabkit.rigid import fold
 
-    cp = read_crease_pattern(source)
+    cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
     drive_edges = _parse_indices(drive, "--drive")
     with _progress("folding", total=percent) as report:
         motion = fold(cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=report)
@@ -418,10 +467,11 @@ def cut(
 # ------------------------------------------------------------------ render
 @app.command()
 def render(
-    source: Path = typer.Argument(..., metavar="IN", help="A crease pattern or folded FOLD"),
+    source: Path = typer.Argument(..., metavar="IN", help=INPUT_HELP),
     output: Path = typer.Option(..., "-o", "--output", help="Picture: .png or .svg (pattern or folded state), .gif (motion)"),
     indices: bool = typer.Option(False, "--indices", help="Label vertex indices (crease patterns)."),
     flat: bool = typer.Option(False, "--flat", help="Draw the crease pattern of a folded file."),
+    tol: Optional[float] = _tol_option(),
 ) -> None:
     """Draw a crease pattern, a folded state, or animate a motion.
 
@@ -435,7 +485,7 @@ def render(
     from fabkit.model import CreasePattern, Motion
     from fabkit.render import render as draw
 
-    obj = read(source)
+    obj = read(source, tolerance=_checked_tol(tol))
     if isinstance(obj, Motion):
         if flat:
             obj = obj.crease_pattern
