@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from fabkit.checks import kawasaki, maekawa
-from fabkit.errors import FileFormatError, InputError
+from fabkit.errors import FileFormatError, InputError, InvalidPattern
 from fabkit.io.oripa import (
     LINE_TYPES,
     AuxiliaryLinesWarning,
@@ -341,3 +341,17 @@ def test_written_types_and_precision(tmp_path):
     text = (written(cp, tmp_path / "p.cp")).read_text()
     assert text.splitlines()[1] == f"1 {1 / 3!r} 0.0 {1 / 3!r} {-math.pi!r}"
     assert text.splitlines()[4] == f"3 0.0 0.0 {1 / 3!r} {-math.pi!r}"
+
+
+def test_tolerance_reaches_the_planarizer(tmp_path):
+    """A valley that stops 0.5 mm short of the edge: refused at the default tolerance,
+    joined to the edge with tolerance=1 (mm)."""
+    path = tmp_path / "short.cp"
+    path.write_text(SHEET + "3 -199.5 0 200 0\n")
+    with pytest.raises(InvalidPattern) as caught:
+        read(path)
+    assert caught.value.where == str(path)
+    cp = read(path, tolerance=1.0)
+    assert (cp.num_vertices, cp.num_edges, cp.num_faces) == (6, 7, 2)
+    gap = np.linalg.norm(cp.vertices_coords - [-200.0, 0.0], axis=1)
+    assert gap.min() <= 0.5 and cp.vertex_fans.degrees[np.argmin(gap)] == 3  # the crease meets the edge
