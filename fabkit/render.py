@@ -564,6 +564,7 @@ def _edge_artists(cp: CreasePattern, strokes: list[_KindStroke]) -> list[Any]:
         if stroke.dashed:
             pattern = np.asarray(style.dashes) * stroke.dash_unit
             _, scale = fitted_dash_scale(cp.edges_length[stroke.edges] * stroke.pt_per_unit, pattern)
+            # bin 0: an edge far shorter on the page than one dash period is drawn solid
             dash_bin = np.rint(scale * 50.0).astype(np.int64)
         else:
             dash_bin = np.zeros(n, dtype=np.int64)
@@ -576,7 +577,7 @@ def _edge_artists(cp: CreasePattern, strokes: list[_KindStroke]) -> list[Any]:
                 np.tile(np.array([MplPath.MOVETO, MplPath.LINETO], dtype=MplPath.code_type), len(members)),
             )
             linestyle: Any = "solid"
-            if stroke.dashed:
+            if stroke.dashed and d_bin > 0:
                 linestyle = (0.0, tuple(float(x) for x in pattern * (d_bin / 50.0)))
             artists.append(
                 PathPatch(
@@ -585,7 +586,7 @@ def _edge_artists(cp: CreasePattern, strokes: list[_KindStroke]) -> list[Any]:
                     edgecolor=to_rgba(style.color, a_bin / 100.0),
                     linewidth=stroke.linewidth,
                     linestyle=linestyle,
-                    capstyle="butt" if stroke.dashed else "round",  # round: solid outlines close at corners
+                    capstyle="butt" if stroke.dashed and d_bin > 0 else "round",  # round: solid outlines close at corners
                     joinstyle="round",
                     zorder=style.zorder,
                     clip_on=False,

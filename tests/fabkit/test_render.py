@@ -583,3 +583,17 @@ def test_default_view_is_levelled_to_the_sheet():
     assert np.allclose([right @ up, right @ toward, up @ toward], 0, atol=1e-12)
     # an explicit view is taken as given
     assert np.allclose(levelled_view_basis(tilted, (90.0, 0.0))[2], [0, 0, 1], atol=1e-12)
+
+
+def test_creases_far_shorter_than_a_dash_are_drawn_solid(tmp_path):
+    # a valley 1/7000 of the sheet beside long ones: its fitted dash pattern would scale to
+    # zero (matplotlib: "At least one value in the dash list must be positive")
+    from fabkit.planar import crease_pattern_from_strokes
+    from fabkit.render import render
+
+    strokes = [[[0, 0], [100, 0]], [[100, 0], [100, 100]], [[100, 100], [0, 100]], [[0, 100], [0, 0]],
+               [[0, 50], [100, 50]], [[0, 0.01], [0.01, 0]], [[50, 50], [50, 100]]]
+    cp = crease_pattern_from_strokes(strokes, "BBBBVVV", tolerance=1e-3)
+    for suffix in (".png", ".svg"):
+        render(cp, tmp_path / f"short{suffix}")
+        assert (tmp_path / f"short{suffix}").stat().st_size > 0
