@@ -696,40 +696,64 @@ def layout_single_sheet(
         raise InputError(f"style {style!r} is not a single-sheet style (score, vgroove)", where="--style")
     kerf = material.kerf if kerf is None else float(kerf)
     margin = material.margin if margin is None else float(margin)
+    if style == "vgroove" and fold_angles is None:
+        raise InputError("V-grooves need the fold angles (their width depends on the fold range)")
+    from fabkit.rigid.sheets import split_sheets
+
+    pieces = split_sheets(cp)
+    notes: list[str] = []
+    if len(pieces) <= 1:
+        items = [_sheet_item(cp, "SHEET", material, style, kerf, fold_angles, labels, label_height, notes)]
+    else:  # several sheets (a page of patterns, kirigami pieces): one outline each
+        angles = None if fold_angles is None else np.asarray(fold_angles, dtype=np.float64)
+        items = [
+            _sheet_item(
+                piece.crease_pattern, f"SHEET{piece.number}", material, style, kerf,
+                None if angles is None else angles[piece.edges], labels, label_height, notes,
+            )
+            for piece in pieces
+        ]
+    names = ["the crease pattern"] if len(items) == 1 else [f"sheet {k + 1} of the crease pattern" for k in range(len(items))]
+    placements, count = nest([it.footprint for it in items], sheet, spacing=max(material.spacing, 1e-3), margin=margin,
+                             rotations=rotations, names=names)
+    sheets = _sheets(items, placements, count, sheet, material, kerf, style)
+    return CutLayout(
+        material, style, tuple(map(float, sheet)), kerf, material.spacing, margin, tuple(items), tuple(placements),
+        sheets, None, cp, tuple(notes),
+    )
+
+
+def _sheet_item(
+    cp: CreasePattern, name: str, material: Material, style: str, kerf: float,
+    fold_angles: ArrayLike | None, labels: bool, label_height: float, notes: list[str],
+) -> Item:
+    """One connected sheet as one piece: its outline cut, its creases scored or V-grooved."""
     outline = sheet_outline(cp)
     if not isinstance(outline, shapely.Polygon):
         raise InputError(f"the crease pattern is {len(shapely.get_parts(outline))} separate pieces; cut it as parts")
     part = Part(
-        "SHEET",
+        name,
         ring(np.asarray(outline.exterior.coords)),
         tuple(ring(np.asarray(h.coords), ccw=False) for h in outline.interiors),
         ply="sheet",
         thickness=material.thickness,
     )
     cut = kerf_offset(part.polygon, kerf, part.id)
-    paths = [Path("CUT_OUTER", ring(np.asarray(cut.exterior.coords)), owner="SHEET")]
-    paths += [Path("CUT_INNER", ring(np.asarray(h.coords), ccw=False), owner="SHEET") for h in cut.interiors]
+    paths = [Path("CUT_OUTER", ring(np.asarray(cut.exterior.coords)), owner=name)]
+    paths += [Path("CUT_INNER", ring(np.asarray(h.coords), ccw=False), owner=name) for h in cut.interiors]
     if style == "score":
-        lines = [Path("SCORE", cp.vertices_coords[path], False, None, kind, "SHEET") for path, kind in crease_chains(cp)]
+        lines = [Path("SCORE", cp.vertices_coords[path], False, None, kind, name) for path, kind in crease_chains(cp)]
     else:
-        if fold_angles is None:
-            raise InputError("V-grooves need the fold angles (their width depends on the fold range)")
         lines = groove_paths(cp, fold_angles, material.thickness - material.hinge_thickness)
     paths += lines
-    notes: list[str] = []
     if labels:
-        paths += _crease_letters(part.polygon, lines, label_height, notes)
-    item = Item("SHEET", tuple(paths), shapely.Polygon(cut.exterior), part.area, part)
-    placements, count = nest([item.footprint], sheet, spacing=max(material.spacing, 1e-3), margin=margin,
-                             rotations=rotations, names=["the crease pattern"])
-    sheets = _sheets([item], placements, count, sheet, material, kerf, style)
-    return CutLayout(
-        material, style, tuple(map(float, sheet)), kerf, material.spacing, margin, (item,), tuple(placements),
-        sheets, None, cp, tuple(notes),
-    )
+        paths += _crease_letters(part.polygon, lines, label_height, notes, name)
+    return Item(name, tuple(paths), shapely.Polygon(cut.exterior), part.area, part)
 
 
-def _crease_letters(polygon: shapely.Polygon, lines: Sequence[Path], height: float, notes: list[str]) -> list[Path]:
+def _crease_letters(
+    polygon: shapely.Polygon, lines: Sequence[Path], height: float, notes: list[str], owner: str = "SHEET"
+) -> list[Path]:
     """An M/V letter beside the middle of every line, clear of all lines and inside the sheet."""
     strokes = shapely.union_all([shapely.LineString(p.points if not p.closed else np.vstack([p.points, p.points[:1]])) for p in lines]) if lines else None
     room = polygon.buffer(-1.0)
@@ -751,7 +775,7 @@ def _crease_letters(polygon: shapely.Polygon, lines: Sequence[Path], height: flo
                 c = mid + side * n * (0.8 * h + 1.0)
                 box = text_box(line.kind or "?", h, c)
                 if room.contains(box):
-                    out += [Path("LABEL", r, kind="text", owner="SHEET") for r in text_outlines(line.kind or "?", h, c)]
+                    out += [Path("LABEL", r, kind="text", owner=owner) for r in text_outlines(line.kind or "?", h, c)]
                     room = room.difference(box.buffer(0.5))
                     shapely.prepare(room)
                     placed = True

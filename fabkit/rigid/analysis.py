@@ -82,9 +82,20 @@ def dof(
     At a generic closed state this is the DOF of the motion; at singular states
     (the flat sheet) it is the larger first-order DOF.
 
+    A pattern of several sheets (:mod:`fabkit.rigid.sheets`) has the sum of its
+    sheets' DOF.
+
     Raises:
         FabkitError: beyond the dense size, more than ``limit`` DOF.
     """
+    from fabkit.rigid.sheets import split_sheets
+
+    sheets = split_sheets(cp)
+    if len(sheets) > 1:
+        angles = _angles(cp, state)
+        return sum(
+            dof(sh.crease_pattern, angles[sh.edges], tol, rigid_facets=rigid_facets, limit=limit) for sh in sheets
+        )
     J = constraint_jacobian(cp, state, rigid_facets=rigid_facets)
     m, n = J.shape
     if n == 0:

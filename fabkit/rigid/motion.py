@@ -34,9 +34,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import scipy.sparse as sp
 
-from fabkit.errors import InputError, NotRigidlyFoldable, index_list
+from fabkit.errors import FabkitError, InputError, NotRigidlyFoldable, index_list
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern, Motion
-from fabkit.rigid.linkage import START_KEY, Linkage, linkage
+from fabkit.rigid.linkage import START_KEY, Linkage, linkage, source_id, source_ids
 from fabkit.rigid.positions import face_transforms, vertex_positions
 from fabkit.rigid.solve import GramSolver, newton
 
@@ -71,6 +71,19 @@ def start_angles(cp: CreasePattern) -> NDArray[np.float64]:
     return angles
 
 
+def _crease_variables(
+    cp: CreasePattern, lk: Linkage, start: NDArray, target: NDArray
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """Start (n,), target (n,, nan: none), span (n,) of the variables, and the creases to fold:
+    creases and seams whose target differs from their start angle."""
+    start_v = lk.to_variables(start)
+    seam = lk.variable_partners >= 0
+    tgt = np.where(seam, lk.seam_targets, lk.to_variables(target))
+    is_crease = np.isin(cp.edges_assignment[lk.variable_edges], list(CREASE_ASSIGNMENTS)) | seam
+    span = np.where(np.isfinite(tgt), tgt - start_v, 0.0)
+    return start_v, tgt, span, np.flatnonzero(is_crease & (np.abs(span) > 1e-12))
+
+
 class _Problem:
     """Everything a motion needs, in variable space (n,)."""
 
@@ -85,13 +98,8 @@ class _Problem:
     ) -> None:
         self.cp, self.lk, self.tol = cp, lk, tol
         n = lk.num_variables
-        self.start = lk.to_variables(start)
-        tgt = lk.to_variables(target)
         seam = lk.variable_partners >= 0
-        tgt = np.where(seam, lk.seam_targets, tgt)
-        is_crease = np.isin(cp.edges_assignment[lk.variable_edges], list(CREASE_ASSIGNMENTS)) | seam
-        span = np.where(np.isfinite(tgt), tgt - self.start, 0.0)
-        self.creases = np.flatnonzero(is_crease & (np.abs(span) > 1e-12))
+        self.start, tgt, span, self.creases = _crease_variables(cp, lk, start, target)
         if len(self.creases) == 0:
             raise InputError("no crease has a target different from its start angle: nothing to fold")
         self.target = np.where(np.isfinite(tgt), tgt, self.start)
@@ -110,7 +118,8 @@ class _Problem:
             bad = edges[(driven < 0) | ~np.isin(driven, self.creases)]
             if len(bad):
                 raise InputError(
-                    f"drive edges {index_list(bad)} are not creases with a target (M/V/U with a fold angle)"
+                    f"drive edges {index_list(source_ids(cp, 'edges', bad))} are not creases with a target "
+                    "(M/V/U with a fold angle)"
                 )
         self.driven = np.zeros(n, dtype=bool)
         self.driven[driven] = True
@@ -206,9 +215,33 @@ def fold(
         raise InputError(f"percent must be in (0, 100], got {percent:g}")
     if frames < 1:
         raise InputError(f"frames must be at least 1, got {frames}")
-    lk = linkage(cp, rigid_facets)
     s = start_angles(cp) if start is None else _edge_array(cp, start, "start")
     t = cp.edges_foldAngle if target is None else _edge_array(cp, target, "target")
+    from fabkit.rigid.sheets import split_sheets
+
+    sheets = split_sheets(cp)
+    if len(sheets) > 1:
+        return _fold_sheets(
+            cp, sheets, percent, frames, drive, rigid_facets, progress, s, t, tol, max_step, stats
+        )
+    return _fold_sheet(cp, percent, frames, drive, rigid_facets, progress, s, t, tol, max_step, stats)
+
+
+def _fold_sheet(
+    cp: CreasePattern,
+    percent: float,
+    frames: int,
+    drive: Sequence[int] | None,
+    rigid_facets: bool,
+    progress: Callable[[float], None] | None,
+    s: NDArray,
+    t: NDArray,
+    tol: float,
+    max_step: float,
+    stats: dict | None,
+) -> Motion:
+    """:func:`fold` of one connected sheet, start ``s`` and target ``t`` (E,) radians."""
+    lk = linkage(cp, rigid_facets)
     prob = _Problem(cp, lk, s, t, drive, tol)
     x = _closed_start(prob)
     marks = percent * np.arange(1, frames + 1) / frames
@@ -220,6 +253,142 @@ def fold(
     angles = np.stack([lk.to_edges(v) for v in states])
     coords = np.stack([_positions(cp, a, rigid_facets) for a in angles])
     return Motion(cp, coords, angles, marks)
+
+
+def _fold_sheets(
+    cp: CreasePattern,
+    sheets: tuple,
+    percent: float,
+    frames: int,
+    drive: Sequence[int] | None,
+    rigid_facets: bool,
+    progress: Callable[[float], None] | None,
+    s: NDArray,
+    t: NDArray,
+    tol: float,
+    max_step: float,
+    stats: dict | None,
+) -> Motion:
+    """:func:`fold` of a pattern of several sheets (:mod:`fabkit.rigid.sheets`): each on its own.
+
+    Every sheet folds to ``percent`` at the same frame percents, each kept in place
+    by its base face; a sheet with nothing to fold (no creases, or none driven)
+    stays in its start state. A sheet that cannot fold refuses the whole run, its
+    error naming the sheet; so does a vertex two sheets fold to different places.
+    """
+    from fabkit.rigid.sheets import SHARED_TOLERANCE, base_face, shared_vertices
+
+    drive_edges = None
+    if drive is not None:
+        drive_edges = np.asarray(list(drive), dtype=np.int64)
+        bad = drive_edges[(drive_edges < 0) | (drive_edges >= cp.num_edges)]
+        if len(bad):
+            raise InputError(f"drive edges {index_list(bad)} are not edges (there are {cp.num_edges})")
+        loose = np.setdiff1d(drive_edges, np.concatenate([sh.edges for sh in sheets]))
+        if len(loose):
+            raise InputError(f"drive edges {index_list(loose)} are not creases with a target (on no face)")
+    marks = percent * np.arange(1, frames + 1) / frames
+    jobs = []  # (sheet, local drive or None, folds)
+    for sheet in sheets:
+        sub = sheet.crease_pattern
+        local_drive = None
+        if drive_edges is not None:
+            local_drive = np.searchsorted(sheet.edges, drive_edges[np.isin(drive_edges, sheet.edges)])
+        folds = True
+        try:
+            lk = linkage(sub, rigid_facets)
+            if len(_crease_variables(sub, lk, s[sheet.edges], t[sheet.edges])[3]) == 0:
+                folds = False
+            elif local_drive is not None and not len(local_drive):
+                folds = False
+        except FabkitError as err:
+            raise _in_sheet(err, sheet) from err
+        jobs.append((sheet, local_drive, folds))
+    folding = [j for j in jobs if j[2]]
+    if not folding:
+        if drive_edges is not None:
+            raise InputError(f"drive edges {index_list(drive_edges)} are not creases with a target (M/V/U with a fold angle)")
+        raise InputError("no crease has a target different from its start angle: nothing to fold")
+
+    shared = shared_vertices(cp, sheets)
+    coords = np.repeat(np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)])[None], frames, axis=0)
+    angles = np.repeat(s[None], frames, axis=0)
+    placed = np.full(cp.num_vertices, -1, dtype=np.int64)  # sheet number that placed each vertex
+    totals: dict[str, int] = {}
+    done = 0
+    for sheet, local_drive, folds in jobs:
+        sub = sheet.crease_pattern
+        s_sub, t_sub = s[sheet.edges], t[sheet.edges]
+        try:
+            if folds:
+                base = done * percent
+
+                def report(p: float, base: float = base) -> None:
+                    if progress is not None:
+                        progress((base + p) / len(folding))
+
+                sub_stats: dict = {}
+                motion = _fold_sheet(
+                    sub, percent, frames, local_drive, rigid_facets, report, s_sub, t_sub, tol, max_step, sub_stats
+                )
+                for k, v in sub_stats.items():
+                    totals[k] = totals.get(k, 0) + v
+                done += 1
+                sub_angles = np.asarray(motion.edges_foldAngle)
+                sub_coords = np.asarray(motion.vertices_coords)
+            else:
+                sub_angles = np.repeat(s_sub[None], frames, axis=0)
+                sub_coords = np.repeat(_positions(sub, s_sub, rigid_facets)[None], frames, axis=0)
+            sub_coords = _keep_in_place(sub, sub_coords, sub_angles, base_face(sheet, shared), rigid_facets)
+        except FabkitError as err:
+            raise _in_sheet(err, sheet) from err
+        # a vertex where sheets touch must come out at one place
+        again = sheet.vertices[placed[sheet.vertices] >= 0]
+        if len(again):
+            local = np.searchsorted(sheet.vertices, again)
+            gap = np.linalg.norm(sub_coords[:, local] - coords[:, again], axis=2).max(axis=0)
+            scale = max(float(np.ptp(cp.vertices_coords, axis=0).max()), 1e-300)
+            if gap.max() > SHARED_TOLERANCE * scale:
+                k = int(np.argmax(gap))
+                v = int(again[k])
+                other = next(o for o in sheets if o.number == placed[v])
+                x, y = cp.vertices_coords[v]
+                raise InputError(
+                    f"{other.name} and {sheet.name} share vertex {v} at ({x:.6g}, {y:.6g}) but fold it "
+                    f"{gap[k]:.3g} apart: one folded state cannot put it in two places; draw the pieces "
+                    "apart or fold them one by one"
+                )
+        coords[:, sheet.vertices] = sub_coords
+        own = ~cp.boundary_edges[sheet.edges]  # a cut between two sheets keeps the start angle
+        angles[:, sheet.edges[own]] = sub_angles[:, own]
+        placed[sheet.vertices] = sheet.number
+    if stats is not None:
+        stats.update(totals, sheets=len(sheets), folded_sheets=len(folding))
+    return Motion(cp, coords, angles, marks)
+
+
+def _keep_in_place(
+    cp: CreasePattern, coords: NDArray, angles: NDArray, face: int, rigid_facets: bool
+) -> NDArray[np.float64]:
+    """Positions (N, V, 3) moved rigidly, frame by frame, so that ``face`` keeps its flat place."""
+    from fabkit.rigid.positions import root_face
+
+    if face == root_face(cp):
+        return coords
+    out = np.empty_like(coords)
+    for k in range(len(coords)):
+        R, t = face_transforms(cp, angles[k], rigid_facets=rigid_facets)
+        out[k] = (coords[k] - t[face]) @ R[face]  # R^T (x - t), row-wise
+    return out
+
+
+def _in_sheet(err: FabkitError, sheet) -> FabkitError:
+    """The same error, its message led by the sheet's name."""
+    import copy
+
+    new = copy.copy(err)
+    new.args = (f"{sheet.name}: {err}",)
+    return new
 
 
 def _edge_array(cp: CreasePattern, values: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -247,7 +416,7 @@ def _closed_start(prob: _Problem) -> NDArray[np.float64]:
     if err > 1e-6:
         row = int(np.argmax(np.abs(r)))
         v = lk.row_vertex(row)
-        where = f"vertex {v}" if v is not None else "a hole loop"
+        where = f"vertex {source_id(lk.crease_pattern, 'vertices', v)}" if v is not None else "a hole loop"
         raise InputError(
             f"the start state is not a closed rigid state: residual {err:.3g} at {where} "
             "(a tube or eggbox needs its flat-folded start state, fabkit:start_foldAngle)"
@@ -275,7 +444,8 @@ def crossing_lines_hint(cp: CreasePattern, vertex: int) -> str:
         return ""
     angles = ", ".join(f"{np.degrees(a):.4g}" for a in sectors)
     return (
-        f" (vertex {vertex} is two straight crease lines crossing, sectors {angles} deg: from the flat sheet "
+        f" (vertex {source_id(cp, 'vertices', vertex)} is two straight crease lines crossing, sectors {angles} deg: "
+        "from the flat sheet "
         f"a rigid vertex folds along one line only, with one assignment along it, and here both lines change "
         f"assignment ({kinds[0]} {kinds[2]}, {kinds[1]} {kinds[3]}); this pattern's motion does not pass "
         "through the flat sheet)"
@@ -384,9 +554,10 @@ def _trace(
                 continue
             vertex = _blocking_vertex(prob, solver, x, None)
             hint = crossing_lines_hint(prob.cp, vertex) if vertex is not None and p <= 1e-9 else ""
+            vertex = None if vertex is None else source_id(prob.cp, "vertices", vertex)
             raise NotRigidlyFoldable(
                 f"no rigid motion toward the targets from {max(p, 0.0) + 0.0:.4g}%: "
-                f"the constraint at vertex {vertex} "
+                f"the constraint at {'a hole loop (no interior vertex)' if vertex is None else f'vertex {vertex}'} "
                 f"absorbs the whole drive{hint}",
                 percent=p,
                 vertex=vertex,
@@ -438,7 +609,7 @@ def _trace(
                 bad_var = prob.violation(xn)
                 if bad_var is not None:
                     ok = False
-                    e = int(lk.variable_edges[bad_var])
+                    e = source_id(prob.cp, "edges", int(lk.variable_edges[bad_var]))
                     reason = f"edge {e} would pass its fold-angle limit ({np.degrees(xn[bad_var]):.3g} deg)"
                 elif moved > (2.0 if first else 0.5) * step:
                     ok = False
@@ -470,9 +641,11 @@ def _trace(
             if h < h_min:
                 _, jac = lk.evaluate(x, True)
                 vertex = _blocking_vertex(prob, GramSolver(jac), x, bad_var)
+                vertex = None if vertex is None else source_id(prob.cp, "vertices", vertex)
+                where = f"vertex {vertex}" if vertex is not None else "a hole loop (no interior vertex)"
                 raise NotRigidlyFoldable(
                     f"no rigid motion continues at {max(p, 0.0) + 0.0:.4g}%: {reason}; "
-                    f"the constraint at vertex {vertex} blocks it",
+                    f"the constraint at {where} blocks it",
                     percent=max(p, 0.0),
                     vertex=vertex,
                 )

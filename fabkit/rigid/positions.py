@@ -68,7 +68,11 @@ def _tree(cp: CreasePattern, rigid_facets: bool) -> _Tree:
     levels = []
     kids_all = order[1:]
     parents_all = predecessors[kids_all]
-    codes = np.asarray(graph[parents_all, kids_all]).ravel().astype(np.int64)
+    codes = (
+        np.asarray(graph[parents_all, kids_all]).ravel().astype(np.int64)
+        if len(kids_all)
+        else np.zeros(0, dtype=np.int64)  # one face, no hinge
+    )
     for d in range(1, int(depth.max(initial=0)) + 1):
         sel = depth[kids_all] == d
         code = codes[sel]

@@ -67,6 +67,11 @@ FOLDS = {
     # symmetric), in the same sense at every corner (4-fold symmetry): going
     # round the square K^4 tan(rho/2) = tan(rho/2), so rho = 0: no rigid motion.
     "origami_simulator/square_twist.svg": "refused",
+    # Frog base: the square base's degree-8 centre (5 DOF) with a petal fold at
+    # each corner flap; its pairs of faces that share two hinges (degree-2 vertices
+    # on the half-angle lines) once crashed the placement. The square base's motion
+    # folds it from flat with the flaps' creases free; checked as a valid rigid state.
+    "origami_simulator/frog_base.svg": "folds",
 }
 
 
