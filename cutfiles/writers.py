@@ -415,20 +415,19 @@ def output_paths(layout: CutLayout, out: PathLike) -> dict[str, FilePath]:
 
     base = output_base(out)
     name = lambda tag, ext: base.with_name(f"{base.name}-{tag}.{ext}")  # noqa: E731
-    names: dict[str, FilePath] = {}
+    planned: list[tuple[str, FilePath]] = []
     for sheet in layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ()):
-        for ext in ("dxf", "svg", "png"):
-            names[f"{sheet.name}.{ext}"] = name(sheet.name, ext)
-    names["parts.csv"] = name("parts", "csv")
+        planned += [(f"{sheet.name}.{ext}", name(sheet.name, ext)) for ext in ("dxf", "svg", "png")]
+    planned.append(("parts.csv", name("parts", "csv")))
     if layout.crease_pattern is not None:
-        names["assembly.png"] = name("assembly", "png")
-        names["assembly.pdf"] = name("assembly", "pdf")
+        planned += [("assembly.png", name("assembly", "png")), ("assembly.pdf", name("assembly", "pdf"))]
     seen: dict[str, str] = {}
-    for key, path in names.items():
+    for key, path in planned:
         folded = os.path.normcase(str(path)).casefold()  # case-insensitive file systems too
         if folded in seen:
             raise InputError(f"outputs {seen[folded]} and {key} would both be {path.name}", where=str(out))
         seen[folded] = key
+    names = dict(planned)
     return names
 
 

@@ -79,8 +79,17 @@ def _temporary(target: Path, kind: str) -> tuple[int, Path]:
     still see ``.dxf``.
     """
     name = target.name[:_NAME_KEEP]
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".{kind}{target.suffix[:16]}", dir=target.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".{kind}{target.suffix[:16]}", dir=target.parent)
+    except OSError as err:
+        raise InputError(f"cannot write here: {err.strerror or err}", where=str(target)) from None
     return fd, Path(tmp)
+
+
+def _name_the_target(err: OSError, tmp: Path, target: Path) -> None:
+    """An error about the temporary file names the file the user asked for."""
+    if err.filename is not None and os.fspath(err.filename) == os.fspath(tmp):
+        err.filename = os.fspath(target)
 
 
 def _check_target(target: Path) -> None:
@@ -280,8 +289,10 @@ def atomic_path(path: PathLike) -> Iterator[Path]:
         os.close(fd)
         try:
             yield tmp
-        except BaseException:
+        except BaseException as err:
             stage.release(target)
+            if isinstance(err, OSError):
+                _name_the_target(err, tmp, target)
             raise
         return
     _check_target(target)
@@ -292,6 +303,8 @@ def atomic_path(path: PathLike) -> Iterator[Path]:
         yield tmp
         os.chmod(tmp, _umask_mode())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as err:
         _unlink(tmp)
+        if isinstance(err, OSError):
+            _name_the_target(err, tmp, target)
         raise
