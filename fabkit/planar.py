@@ -70,6 +70,9 @@ SHORTEST_SEGMENT_FRACTION = 1 / 8
 FLOOR = 1e-6
 """The least default tolerance, relative to the diagonal counted as at least 1 unit."""
 
+NOISE = 1e-9
+"""Moves below this fraction of the drawing's size are rounding noise, not worth a word."""
+
 AMBIGUITY = 4.0
 """Unjoined features closer than this many tolerances are refused as ambiguous."""
 
@@ -596,8 +599,9 @@ def crease_pattern_from_strokes(
 
     Returns:
         The pattern; ``metadata["fabkit:import"]`` holds ``tolerance``,
-        ``strokes``, ``merged_points``, ``largest_move``, ``dropped_strokes``
-        (duplicates and debris shorter than the tolerance) and
+        ``size`` (the drawing's diagonal), ``strokes``, ``merged_points`` (moved
+        by more than rounding noise), ``largest_move``, ``duplicate_strokes``
+        (drawn over others), ``debris_strokes`` (shorter than the tolerance) and
         ``dropped_facet_lines`` (F lines ending inside the paper).
 
     Raises:
@@ -633,7 +637,7 @@ def crease_pattern_from_strokes(
         raise InvalidPattern(
             err.args[0], vertices=err.vertices, edges=err.edges, faces=err.faces, where=where
         ) from None
-    if report["merged_points"] or report["dropped_strokes"] or report["dropped_facet_lines"]:
+    if snap_changed_the_drawing(report):
         import warnings
 
         warnings.warn(f"{where + ': ' if where else ''}{snap_summary(report)}", SnapWarning, stacklevel=2)
@@ -644,23 +648,42 @@ def snap_summary(report: Mapping[str, Any]) -> str:
     """The one line that says what snapping did (from ``metadata["fabkit:import"]``)."""
     parts = [
         f"snapped within the drawing tolerance {report['tolerance']:.3g}: {report['merged_points']} "
-        f"point(s) merged (largest move {report['largest_move']:.3g})",
-        f"{report['dropped_strokes']} stroke(s) dropped as duplicates or shorter than the tolerance",
+        f"point(s) merged (largest move {report['largest_move']:.3g})"
     ]
+    if report.get("debris_strokes"):
+        parts.append(f"{report['debris_strokes']} stroke(s) shorter than the tolerance dropped")
+    if report.get("duplicate_strokes"):
+        parts.append(f"{report['duplicate_strokes']} stroke(s) drawn over others merged")
     if report.get("dropped_facet_lines"):
         parts.append(f"{report['dropped_facet_lines']} facet line(s) ending inside the paper dropped")
     return ", ".join(parts)
 
 
+def snap_changed_the_drawing(report: Mapping[str, Any]) -> bool:
+    """Whether snapping changed more than rounding noise: points moved by more than
+    ``NOISE`` of the drawing's size, debris or loose facet lines dropped (strokes drawn
+    twice merge silently)."""
+    return bool(
+        report["largest_move"] > NOISE * report.get("size", 1.0)
+        or report.get("debris_strokes")
+        or report.get("dropped_facet_lines")
+    )
+
+
 def _snap_report(segs: NDArray[np.float64], graph: Planarized, dropped_facets: int) -> dict[str, Any]:
     ends = np.unique(segs.reshape(-1, 2), axis=0)
     moves = cKDTree(graph.vertices).query(ends)[0] if len(graph.vertices) else np.zeros(0)
+    kept = np.zeros(len(segs), dtype=bool)
+    kept[graph.stroke_of_edge] = True
+    short = np.hypot(*(segs[:, 1] - segs[:, 0]).T) <= 2 * graph.tolerance
     return {
         "tolerance": float(graph.tolerance),
+        "size": float(np.hypot(*np.ptp(ends, axis=0))),
         "strokes": int(len(segs) + dropped_facets),
-        "merged_points": int((moves > 0).sum()),
+        "merged_points": int((moves > NOISE * float(np.hypot(*np.ptp(ends, axis=0)))).sum()),
         "largest_move": float(moves.max(initial=0.0)),
-        "dropped_strokes": int(len(segs) - len(np.unique(graph.stroke_of_edge))),
+        "duplicate_strokes": int((~kept & ~short).sum()),
+        "debris_strokes": int((~kept & short).sum()),
         "dropped_facet_lines": int(dropped_facets),
     }
 

@@ -304,7 +304,7 @@ def test_a_crease_that_ends_in_the_open_is_refused():
         cp = crease_pattern_from_strokes(SQUARE + [[[0, 0.5], [0.5, 0.5]]], "BBBBF")
     report = cp.metadata["fabkit:import"]
     assert cp.num_edges == 5 and report["dropped_facet_lines"] == 1  # its end on the left edge stays
-    assert report["merged_points"] == 0 and report["dropped_strokes"] == 0
+    assert report["merged_points"] == 0 and report["duplicate_strokes"] == report["debris_strokes"] == 0
 
 
 def test_near_misses_are_ambiguous():
@@ -329,10 +329,11 @@ def test_what_snapping_did_is_reported():
     with pytest.warns(SnapWarning, match=r"snapped within the drawing tolerance 0.000141: \d+ point\(s\) merged"):
         cp = crease_pattern_from_strokes(doubled, "BBBBMMBBBBMM")
     report = cp.metadata["fabkit:import"]
-    assert cp.num_faces == 4 and report["dropped_strokes"] == 6 and 0 < report["largest_move"] < 1.5e-4
+    assert cp.num_faces == 4 and report["duplicate_strokes"] == 6 and 0 < report["largest_move"] < 1.5e-4
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # an exact drawing says nothing
-        crease_pattern_from_strokes(strokes, "BBBBMM")
+        warnings.simplefilter("error")  # an exact drawing says nothing, nor one drawn twice exactly,
+        crease_pattern_from_strokes(strokes, "BBBBMM")  # nor one whose points differ by rounding noise
+        crease_pattern_from_strokes(np.concatenate([strokes, strokes[:, ::-1] + 1e-14]), "BBBBMMBBBBMM")
 
 
 def test_an_island_of_creases_is_refused_by_the_arrangement_oracle():
