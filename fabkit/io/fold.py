@@ -351,6 +351,12 @@ def _pattern_from(data: Mapping[str, Any], index: int, frame: dict[str, Any], wh
             frame.pop("file_frames", None)
     else:
         frame.update({k: v for k, v in data.items() if k.startswith("file_") and k != "file_frames"})
+        stash = {k: data[k] for k in ("frame_title", "frame_description", "frame_classes") if k in data}
+        key_faces = data.get("faces_vertices")
+        if isinstance(key_faces, list) and frame.get("faces_vertices") is not key_faces:
+            stash["faces_vertices"] = key_faces  # dropped by folded_dict unless they still fit
+        if stash and "foldedForm" in (data.get("frame_classes") or []):
+            frame[FOLDED_FRAME_KEY] = stash
     return crease_pattern_from_frame(frame, where=where)
 
 
@@ -427,6 +433,12 @@ def _states(data: Mapping[str, Any], cp: CreasePattern, cp_index: int, where: st
 
 
 # --------------------------------------------------------- folded form only
+FOLDED_FRAME_KEY = "fabkit:foldedFrame"
+"""Metadata (never written under this name): keys of the folded key frame that the pattern's
+frame does not share, written back by :func:`folded_dict`: its ``faces_vertices`` where they run
+the other way round from the pattern's counter-clockwise faces (``faceOrders`` refer to them),
+and its ``frame_title``, ``frame_description``, ``frame_classes``."""
+
 ANGLE_TOLERANCE_DEG = 0.5
 """How far (degrees) a file's edges_foldAngle, or its M/V sign, may disagree with the geometry of its faces."""
 
@@ -519,8 +531,9 @@ def crease_pattern_from_folded_frame(
     angles, target, assign = _folded_angles(u, edges, assign, file_deg, orders, where)
 
     metadata = {k: v for k, v in frame.items() if k not in MODELED_KEYS and k not in ("frame_inherit", "frame_parent")}
-    if orders is not None:
-        metadata["faceOrders"] = orders
+    if u.faces_reversed.any():
+        # the folded frame keeps its faces as listed (faceOrders refer to their normals); the pattern's run CCW
+        metadata[FOLDED_FRAME_KEY] = {"faces_vertices": frame["faces_vertices"]}
     metadata.update(file_keys or {})
     try:
         cp = CreasePattern(
@@ -703,7 +716,7 @@ def _degrees(angles: np.ndarray) -> np.ndarray:
 
 def crease_pattern_frame(cp: CreasePattern) -> dict[str, Any]:
     """The FOLD fields of a crease pattern (one frame, no file_* keys)."""
-    frame = {k: v for k, v in cp.metadata.items() if not k.startswith("file_")}
+    frame = {k: v for k, v in cp.metadata.items() if not k.startswith("file_") and k != FOLDED_FRAME_KEY}
     frame.update(
         {
             "frame_unit": cp.frame_unit,
@@ -749,9 +762,13 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
     final = motion.state(len(motion) - 1)
     data = _file_header(cp, ["singleModel", "animation"] if len(motion) > 1 else ["singleModel"])
     key = crease_pattern_frame(cp)
+    stash = _folded_frame(cp)
+    key.update({k: v for k, v in stash.items() if k in FRAME_ONLY_KEYS})
     classes = key.pop("frame_classes", None)
     # the classes of a folded frame read from a file (folded-only files) stay; a pattern's become foldedForm
     key["frame_classes"] = list(classes) if isinstance(classes, list) and "foldedForm" in classes else ["foldedForm"]
+    if "faces_vertices" in stash:
+        key["faces_vertices"] = stash["faces_vertices"]
     key["vertices_coords"] = final.vertices_coords
     key["edges_foldAngle"] = _degrees(final.edges_foldAngle)
     if final.percent is not None and math.isfinite(final.percent):
@@ -764,6 +781,8 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
         "vertices_coords": cp.vertices_coords,
         "edges_foldAngle": _degrees(cp.edges_foldAngle),
     }
+    if "faces_vertices" in stash:
+        flat["faces_vertices"] = cp.faces_vertices if (cp.faces_vertices >= 0).all() else cp.faces_list
     flat.pop("fabkit:percent", None)
     frames = [flat]
     for i in range(len(motion) - 1):
@@ -780,6 +799,26 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
         frames.append(frame)
     data["file_frames"] = frames
     return _clean(data)
+
+
+def _folded_frame(cp: CreasePattern) -> dict[str, Any]:
+    """The folded key frame's own keys (:data:`FOLDED_FRAME_KEY`); its face lists only if they still fit.
+
+    Each face list must hold the same vertices as the pattern's face of its
+    index (a pattern re-indexed since, e.g. triangulated, drops them).
+    """
+    stash = cp.metadata.get(FOLDED_FRAME_KEY)
+    if not isinstance(stash, Mapping):
+        return {}
+    out = dict(stash)
+    faces = out.get("faces_vertices")
+    if faces is not None:
+        fits = isinstance(faces, list) and len(faces) == cp.num_faces and all(
+            isinstance(row, list) and sorted(row) == sorted(own) for row, own in zip(faces, cp.faces_list)
+        )
+        if not fits or faces == cp.faces_list:
+            out.pop("faces_vertices")
+    return out
 
 
 def dumps(data: Mapping[str, Any]) -> str:
