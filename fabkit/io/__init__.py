@@ -39,8 +39,9 @@ def read(path: PathLike, *, tolerance: float | None = None) -> CreasePattern | M
     carry their topology and do not use it.
     """
     suffix = _suffix(path, READ_SUFFIXES, "read")
-    if not Path(path).is_file():
-        raise InputError("no such file", where=str(path))
+    from fabkit.io.validate import check_regular_file
+
+    check_regular_file(path)  # a directory, pipe or device is refused by what it is; the size limit
     if suffix == ".svg":
         from fabkit.io.svg import read_svg
 

@@ -1,4 +1,10 @@
-"""Reading JSON files with errors that say where: missing file, bad encoding, bad syntax."""
+"""Reading JSON files with errors that say where: missing file, bad encoding, bad syntax, limits.
+
+Only regular files are read, with a size cap (:func:`fabkit.io.validate.read_regular_bytes`);
+the nesting depth is measured before parsing (:data:`fabkit.limits.JSON_DEPTH`), so deep
+nesting is refused in one line instead of a RecursionError; ``NaN`` and ``Infinity``
+(which Python's parser would accept) are refused as not JSON.
+"""
 
 from __future__ import annotations
 
@@ -7,28 +13,47 @@ import os
 from pathlib import Path
 from typing import Any, Union
 
-from fabkit.errors import FileFormatError, InputError
+from fabkit import limits
+from fabkit.errors import FileFormatError
+from fabkit.io.validate import json_depth, read_regular_bytes
 
 PathLike = Union[str, os.PathLike]
+
+
+def _no_constants(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
 
 
 def read_json(path: PathLike) -> Any:
     """The parsed JSON value of a file.
 
     Raises:
-        InputError: the file is missing or unreadable.
-        FileFormatError: the text is not JSON (line and column named).
+        InputError: the file is missing, not a regular file, too large or unreadable.
+        FileFormatError: the text is not UTF-8 JSON (line and column named), nests
+            deeper than :data:`fabkit.limits.JSON_DEPTH`, or holds NaN/Infinity.
     """
-    path = Path(path)
+    name = str(Path(path))
+    data = read_regular_bytes(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", where=str(path)) from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"cannot read: {err}", where=str(path)) from None
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise FileFormatError(f"not UTF-8 text (byte {err.start}: {err.reason})", where=name) from None
+    return parse_json(text, where=name, raw=data)
+
+
+def parse_json(text: str, *, where: str | None = None, raw: bytes | None = None) -> Any:
+    """Parse JSON text with the depth limit and without NaN/Infinity (see :func:`read_json`)."""
+    depth = json_depth(raw if raw is not None else text.encode("utf-8", "surrogatepass"))
+    limits.JSON_DEPTH.check(depth, where=where)
     try:
-        return json.loads(text)
+        return json.loads(text, parse_constant=_no_constants)
     except json.JSONDecodeError as err:
         raise FileFormatError(
-            f"not valid JSON at line {err.lineno}, column {err.colno}: {err.msg}", where=str(path)
+            f"not valid JSON at line {err.lineno}, column {err.colno}: {err.msg}", where=where
         ) from None
+    except RecursionError:  # pragma: no cover - the depth check comes first
+        raise FileFormatError(
+            limits.JSON_DEPTH.message(depth, what="JSON nesting depth"), where=where
+        ) from None
+    except ValueError as err:  # NaN/Infinity, an integer of more than 4300 digits
+        raise FileFormatError(f"not valid JSON: {err}", where=where) from None
