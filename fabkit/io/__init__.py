@@ -56,10 +56,20 @@ def read(path: PathLike, *, tolerance: float | None = None) -> CreasePattern | M
     return Motion.from_states(states) if states else cp
 
 
-def read_crease_pattern(path: PathLike, *, tolerance: float | None = None) -> CreasePattern:
-    """The flat crease pattern of a FOLD, SVG or ORIPA file."""
+def read_crease_pattern(path: PathLike, *, tolerance: float | None = None, to_fold: bool = True) -> CreasePattern:
+    """The flat crease pattern of a FOLD, SVG or ORIPA file.
+
+    ``to_fold`` (default; this is what ``fabkit fold`` reads with) refuses
+    slits whose sides share vertices, which no solver can open
+    (:func:`fabkit.io.fold.refuse_shared_slits`); ``read`` takes them.
+    """
     obj = read(path, tolerance=tolerance)
-    return obj.crease_pattern if isinstance(obj, Motion) else obj
+    cp = obj.crease_pattern if isinstance(obj, Motion) else obj
+    if to_fold:
+        from fabkit.io.fold import refuse_shared_slits
+
+        refuse_shared_slits(cp, where=str(path))
+    return cp
 
 
 def write(path: PathLike, obj: CreasePattern | FoldedState | Motion) -> None:

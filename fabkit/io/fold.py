@@ -868,3 +868,26 @@ def write_crease_pattern(path: PathLike, cp: CreasePattern) -> None:
 def write_folded(path: PathLike, motion: Motion | FoldedState) -> None:
     """Write a folded state or a motion as a folded FOLD file."""
     write_fold(path, folded_dict(motion))
+
+
+# ------------------------------------------------------------------ slits
+def refuse_shared_slits(cp: CreasePattern, *, where: str | None = None) -> None:
+    """Refuse a pattern to fold whose slits (``C`` edges with paper on both sides) share their vertices.
+
+    FOLD draws a slit as one edge between two faces, its two sides on the
+    same vertices; a solver that moves vertices cannot open it (the rigid
+    solver treats the slit as boundary and then places the shared vertices
+    from one side only: the other side's faces come out distorted). Split
+    the slit's vertices (a ``B`` edge on each side) to fold it.
+    """
+    two = (cp.edges_faces >= 0).all(axis=1)
+    slits = np.flatnonzero((cp.edges_assignment == "C") & two)
+    if len(slits):
+        e = int(slits[0])
+        raise InvalidPattern(
+            f"edges {index_list(slits)} are slits (C) between faces {int(cp.edges_faces[e, 0])} and "
+            f"{int(cp.edges_faces[e, 1])} whose sides share vertices {cp.edges_vertices[e].tolist()}: folding cannot "
+            "open them; give each side its own vertices (two B edges) to fold the pattern",
+            edges=slits,
+            where=where,
+        )
