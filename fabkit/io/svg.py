@@ -29,18 +29,32 @@ and of every ancestor group, and the alpha of the colour (``rgba``,
 ``#rrggbbaa``), clipped to [0, 1]. For boundary, facet, undriven and cut
 lines opacity is ignored (their fold angle is 0).
 
-Geometry: ``<line> <polyline> <polygon> <rect> <path>``, inside nested
-``<g>``, ``<a>``, ``<svg>`` and ``<use>``, with ``transform`` lists
-(``matrix translate scale rotate skewX skewY``). Path commands ``M L H V Z``
-(absolute and relative, implicit repeats, several subpaths); Bezier and arc
-commands are accepted only when they are straight (control points on the
-chord, or an arc radius of 0): crease lines are straight, and a genuinely
-curved element is rejected with an error naming it, as are ``<circle>``,
-``<ellipse>`` and rounded ``<rect>`` corners, rather than approximated by
-facets that would become creases. Styles come from presentation attributes,
-``<style>`` sheets (type, class, id and ``*`` selectors, several per rule;
-descendant selectors are skipped) and ``style`` attributes, in CSS cascade
-order; ``display: none`` hides a subtree, ``visibility: hidden`` an element.
+Geometry: ``<line> <polyline> <polygon> <rect> <path> <circle> <ellipse>``,
+inside nested ``<g>``, ``<a>``, ``<svg>`` and ``<use>``, with ``transform``
+lists (``matrix translate scale rotate skewX skewY``). Path commands ``M L H
+V C S Q T A Z`` (absolute and relative, implicit repeats, several subpaths).
+
+Curves: Bezier segments, elliptical arcs (endpoint parameterisation with the
+radii scaled up when too small, as SVG renders them), circles, ellipses and
+rounded ``<rect>`` corners (``rx``/``ry``, one given standing for both,
+clamped to half the sides) are curved creases, boundaries and cuts. Each is
+mapped to millimetres exactly (control points, or an ellipse's centre and
+conjugate semi-axes, through the element's transform: skews included) and
+sampled into a chain of chords (:mod:`fabkit.curves`) whose chord error is
+at most ``CHORD_ERROR`` (1/4) of the drawing tolerance, so that a straight
+crease ending on the curve is within the tolerance of a chord and splits it
+there. The chords keep the element's assignment and fold angle and are
+marked ``curved`` (:class:`SvgStrokes`); the faces they bound are split into
+triangles by flat ``F`` edges (:func:`fabkit.curves.triangulate_curved_faces`),
+so that the paper can bend beside a curved crease. A Bezier whose control
+points lie on its chord, an arc of radius 0, and a curve that one chord
+follows within the chord error are straight lines. The drawing tolerance is
+the caller's, or :func:`fabkit.planar.default_tolerance` of the straight
+strokes and the curves' control polygons.
+
+Styles come from presentation attributes, ``<style>`` sheets (type, class, id
+and ``*`` selectors, several per rule; descendant selectors are skipped) and
+``style`` attributes, in CSS cascade order; ``display: none`` hides a subtree, ``visibility: hidden`` an element.
 
 Coordinates: the root ``viewBox`` and ``width``/``height`` (mm, cm, Q, in,
 pt, pc, px at 96 per inch; a bare number is px; without width and height the
@@ -67,10 +81,11 @@ from typing import Mapping, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from fabkit.errors import FileFormatError, InputError, InvalidPattern, index_list
+from fabkit.errors import FileFormatError, InputError, index_list
 from fabkit.io.atomic import atomic_open
 from fabkit.model import CreasePattern
-from fabkit.planar import planarize
+from fabkit.curves import Chains, EllipseArcs, arc_polygons, sample_arcs, sample_beziers, svg_arc_to_centre
+from fabkit.planar import default_tolerance
 
 PathLike = Union[str, os.PathLike]
 
@@ -149,71 +164,95 @@ class SvgStrokes:
     """The usable strokes of an SVG drawing, before planarization.
 
     Attributes:
-        segments: (S, 2, 2) float, millimetres, y-up.
+        segments: (S, 2, 2) float, millimetres, y-up; curves as chains of chords.
         assignments: (S,) ``<U1`` FOLD letters.
         fold_angles: (S,) radians, valley positive.
         ignored: number of skipped elements by reason (``"stroke #00ffff"``,
             ``"no stroke"``, ``"hidden"``).
+        curved: (S,) bool, chords of a curve (one that needed two chords or
+            more; a curve within the tolerance of its chord is a line).
+        tolerance: the drawing tolerance, mm (the curves' chords deviate from
+            them by at most a quarter of it).
     """
 
     segments: NDArray[np.float64]
     assignments: NDArray[np.str_]
     fold_angles: NDArray[np.float64]
     ignored: Mapping[str, int] = field(default_factory=dict)
+    curved: NDArray[np.bool_] | None = None
+    tolerance: float | None = None
+
+
+CHORD_ERROR = 0.25
+"""Curves are sampled with chord error at most this fraction of the drawing tolerance."""
 
 
 def read_svg(source: PathLike | str | bytes, *, tolerance: float | None = None) -> CreasePattern:
     """Read an SVG crease pattern (Origami Simulator convention), in mm, y-up.
 
     ``source`` is a path, or the SVG text itself (a string starting with
-    ``<``, or bytes). The strokes are planarized (:func:`fabkit.planar.planarize`,
-    ``tolerance`` in mm, default 1e-6 x the drawing's diagonal) and the faces
-    built from the planar graph.
+    ``<``, or bytes). ``tolerance`` is the drawing tolerance in mm, default
+    :func:`fabkit.planar.default_tolerance` of the straight strokes and the
+    curves' control polygons (a small fraction of the drawing's diagonal and
+    of its shortest stroke). Curves are
+    sampled with chord error at most a quarter of it and the strokes built
+    into a pattern by :func:`fabkit.planar.crease_pattern_from_strokes`.
 
     Raises:
         FileFormatError: malformed XML, no usable strokes, bad path data,
-            transforms, lengths or opacities, curved elements; one line that
-            names the file and the element.
+            transforms, lengths or opacities; one line that names the file
+            and the element.
+        InputError: a tolerance that is not a positive number, or so fine
+            that the curves would need millions of chords.
         InvalidPattern: strokes that overlap with conflicting assignments.
     """
-    strokes, name = _read_strokes(source)
+    from fabkit.planar import crease_pattern_from_strokes
+
+    strokes, name = _read_strokes(source, tolerance)
     if strokes.ignored:
         summary = ", ".join(f"{n} {reason}" for reason, n in sorted(strokes.ignored.items()))
         count = sum(strokes.ignored.values())
         warnings.warn(f"{name}: ignored {count} element(s): {summary}", IgnoredElementsWarning, stacklevel=2)
-    try:
-        vertices, edges, assign, angles = planarize(
-            strokes.segments, strokes.assignments, strokes.fold_angles, tolerance=tolerance
-        )
-        if len(edges) == 0:
-            raise FileFormatError("every stroke has zero length", where=name)
-        return CreasePattern(vertices, edges, assign, angles, frame_unit="mm")
-    except InvalidPattern as err:
-        raise InvalidPattern(
-            err.args[0], vertices=err.vertices, edges=err.edges, faces=err.faces, where=name
-        ) from None
+    tol = float(strokes.tolerance or 0.0)
+    lengths = np.hypot(*(strokes.segments[:, 1] - strokes.segments[:, 0]).T)
+    if not np.any(lengths > tol):
+        raise FileFormatError("every stroke has zero length", where=name)
+    return crease_pattern_from_strokes(
+        strokes.segments,
+        strokes.assignments,
+        strokes.fold_angles,
+        tolerance=tol,
+        curved=strokes.curved,
+        where=name,
+        frame_unit="mm",
+    )
 
 
-def read_svg_strokes(source: PathLike | str | bytes) -> SvgStrokes:
+def read_svg_strokes(source: PathLike | str | bytes, *, tolerance: float | None = None) -> SvgStrokes:
     """The strokes of an SVG file (see :func:`read_svg`) without planarizing."""
-    return _read_strokes(source)[0]
+    return _read_strokes(source, tolerance)[0]
 
 
-def _read_strokes(source: PathLike | str | bytes) -> tuple[SvgStrokes, str]:
+def _read_strokes(source: PathLike | str | bytes, tolerance: float | None = None) -> tuple[SvgStrokes, str]:
     root, name = _parse_xml(source)
+    if tolerance is not None and not (np.isfinite(tolerance) and tolerance > 0):
+        raise InputError(f"tolerance must be a positive number of mm, got {tolerance!r}", where=name)
     try:
         reader = _Reader(root)
         reader.run()
     except _ElementError as err:
         raise FileFormatError(str(err), where=name) from None
-    if not reader.pieces:
+    if not reader.parts:
         ignored = ", ".join(f"{n} {r}" for r, n in sorted(reader.ignored.items())) or "no drawing elements"
         raise FileFormatError(
             "no usable strokes (Origami Simulator colours: red M, blue V, black B, yellow F, "
             f"magenta U, green C); ignored: {ignored}",
             where=name,
         )
-    return reader.strokes(), name
+    try:
+        return reader.strokes(tolerance), name
+    except InputError as err:
+        raise InputError(err.args[0], where=name) from None
 
 
 def _parse_xml(source: PathLike | str | bytes) -> tuple[ET.Element, str]:
@@ -260,10 +299,11 @@ class _Reader:
         self.root = root
         self.rules = _parse_css("\n".join(e.text or "" for e in root.iter() if _local(e.tag) == "style"))
         self.ids = {e.get("id"): e for e in root.iter() if e.get("id")}
-        self.pieces: list[NDArray] = []  # local segments (n, 2, 2) of each stroked shape
-        self.piece_matrix: list[int] = []  # index into self.matrices
-        self.piece_assignment: list[str] = []
-        self.piece_angle: list[float] = []
+        self.parts: list[_Part] = []  # geometry of the stroked shapes, in their user units
+        self.part_matrix: list[int] = []  # index into self.matrices
+        self.part_shape: list[int] = []  # index into shape_assignment, shape_angle
+        self.shape_assignment: list[str] = []
+        self.shape_angle: list[float] = []
         self.matrices: list[NDArray] = []
         self._matrix_index: dict[int, int] = {}
         self.ignored: Counter[str] = Counter()
@@ -279,23 +319,20 @@ class _Reader:
         initial = {"stroke": "none", "stroke-opacity": "1", "color": "black", "visibility": "visible"}
         self._walk(self.root, _Context(matrix, initial), is_root=True)
 
-    def strokes(self) -> SvgStrokes:
-        """The segments found, mapped to mm y-up (each shape by its own transform)."""
-        counts = np.array([len(p) for p in self.pieces])
-        local = np.concatenate(self.pieces).reshape(-1, 2)
-        which = np.repeat(np.repeat(self.piece_matrix, counts), 2)
-        points = np.empty_like(local)
-        for k, matrix in enumerate(self.matrices):
-            rows = which == k
-            points[rows] = local[rows] @ matrix[:2, :2].T + matrix[:2, 2]
-        segments = points.reshape(-1, 2, 2)
-        if self.flip_about_drawing:
+    def strokes(self, tolerance: float | None = None) -> SvgStrokes:
+        """The strokes found, mapped to mm y-up (each shape by its own transform),
+        curves sampled within ``CHORD_ERROR`` x the tolerance (see :func:`read_svg`)."""
+        segments, curved, part, tol = _draw(self.parts, np.asarray(self.part_matrix), self.matrices, tolerance)
+        if self.flip_about_drawing and len(segments):
             segments[..., 1] -= segments[..., 1].min()
+        shape = np.asarray(self.part_shape, dtype=np.int64)[part]
         return SvgStrokes(
             segments,
-            np.repeat(np.array(self.piece_assignment, dtype="<U1"), counts),
-            np.repeat(np.array(self.piece_angle, dtype=np.float64), counts),
+            np.array(self.shape_assignment, dtype="<U1")[shape],
+            np.array(self.shape_angle, dtype=np.float64)[shape],
             dict(self.ignored),
+            curved,
+            tol,
         )
 
     def _walk(self, element: ET.Element, context: _Context, *, is_root: bool = False) -> None:
@@ -376,8 +413,8 @@ class _Reader:
                 "no stroke" if stroke.strip().lower() == "none" else f"stroke {stroke.strip().lower()}"
             ] += 1
             return
-        local = _shape_segments(element, tag)
-        if len(local) == 0:
+        parts = _shape_parts(element, tag)
+        if not parts:
             return
         alpha *= context.opacity * _fraction(props.get("stroke-opacity", "1"), "stroke-opacity", element)
         alpha = min(max(alpha, 0.0), 1.0)
@@ -385,10 +422,11 @@ class _Reader:
         if index is None:
             index = self._matrix_index[id(context.matrix)] = len(self.matrices)
             self.matrices.append(context.matrix)  # kept alive, so its id stays unique
-        self.pieces.append(local)
-        self.piece_matrix.append(index)
-        self.piece_assignment.append(assignment)
-        self.piece_angle.append({"M": -math.pi * alpha, "V": math.pi * alpha}.get(assignment, 0.0))
+        self.parts.extend(parts)
+        self.part_matrix.extend([index] * len(parts))
+        self.part_shape.extend([len(self.shape_assignment)] * len(parts))
+        self.shape_assignment.append(assignment)
+        self.shape_angle.append({"M": -math.pi * alpha, "V": math.pi * alpha}.get(assignment, 0.0))
 
     def _style(self, element: ET.Element) -> dict[str, str]:
         """Cascaded values of the properties the reader uses (uninherited)."""
@@ -628,11 +666,25 @@ def _numbers(text: str, what: str) -> list[float]:
     return values
 
 
-def _shape_segments(element: ET.Element, tag: str) -> NDArray[np.float64]:
-    """Segments (n, 2, 2) of a basic shape or path, in its own user units."""
+_Part = tuple[str, NDArray[np.float64]]
+"""Geometry of a shape in its user units: ``("lines", (n, 2, 2))``, ``("bezier",
+(K, 2))`` control points (K = 3, 4), ``("arc", (9,))`` an SVG endpoint arc
+``x0 y0 x1 y1 rx ry rotation large sweep`` or ``("ellipse", (4,))`` a whole
+axis-aligned ellipse ``cx cy rx ry``."""
+
+
+def _lines(points: NDArray[np.float64]) -> list[_Part]:
+    """The polyline through points (n, 2) as one part (none for fewer than 2)."""
+    if len(points) < 2:
+        return []
+    return [("lines", np.stack([points[:-1], points[1:]], axis=1))]
+
+
+def _shape_parts(element: ET.Element, tag: str) -> list[_Part]:
+    """Geometry of a basic shape or path, in its own user units."""
     if tag == "line":
         p = [_length(element, k) for k in ("x1", "y1", "x2", "y2")]
-        return np.array(p, dtype=np.float64).reshape(1, 2, 2)
+        return [("lines", np.array(p, dtype=np.float64).reshape(1, 2, 2))]
     if tag in ("polyline", "polygon"):
         values = _numbers(element.get("points", ""), "points")
         if len(values) % 2:
@@ -640,18 +692,63 @@ def _shape_segments(element: ET.Element, tag: str) -> NDArray[np.float64]:
         points = np.array(values, dtype=np.float64).reshape(-1, 2)
         if tag == "polygon" and len(points) > 1:
             points = np.vstack([points, points[:1]])
-        return np.stack([points[:-1], points[1:]], axis=1) if len(points) > 1 else np.zeros((0, 2, 2))
+        return _lines(points)
     if tag == "rect":
-        x, y, w, h = (_length(element, k) for k in ("x", "y", "width", "height"))
-        if w < 0 or h < 0:
-            raise _ElementError(f"negative width or height ({w:g} x {h:g})")
-        if max(_length(element, "rx"), _length(element, "ry")) > 0 and w > 0 and h > 0:
-            raise _ElementError("rounded corners (rx, ry) are curves; crease lines are straight")
-        corners = np.array([(x, y), (x + w, y), (x + w, y + h), (x, y + h), (x, y)], dtype=np.float64)
-        return np.stack([corners[:-1], corners[1:]], axis=1) if w > 0 and h > 0 else np.zeros((0, 2, 2))
+        return _rect_parts(element)
     if tag == "path":
-        return path_segments(element.get("d", ""))
-    raise _ElementError(f"<{tag}> is curved; crease lines are straight (convert it to a polygon)")
+        return path_parts(element.get("d", ""))
+    cx, cy = _length(element, "cx"), _length(element, "cy")
+    if tag == "circle":
+        rx = ry = _length(element, "r")
+        if rx < 0:
+            raise _ElementError(f"negative radius r ({rx:g})")
+    else:
+        rx, ry = _radii(element)
+    if rx <= 0 or ry <= 0:
+        return []  # SVG: a zero radius disables rendering
+    return [("ellipse", np.array([cx, cy, rx, ry], dtype=np.float64))]
+
+
+def _radii(element: ET.Element) -> tuple[float, float]:
+    """``rx``, ``ry`` of an ellipse or rect: one missing (or ``auto``) takes the
+    other's value; negative values are errors."""
+    given = {k: element.get(k) for k in ("rx", "ry")}
+    auto = {k: v is None or v.strip() == "auto" for k, v in given.items()}
+    values = {k: 0.0 if auto[k] else _length(element, k) for k in given}
+    for k, v in values.items():
+        if v < 0:
+            raise _ElementError(f"negative {k} ({v:g})")
+    rx = values["ry"] if auto["rx"] else values["rx"]
+    ry = values["rx"] if auto["ry"] else values["ry"]
+    return rx, ry
+
+
+def _rect_parts(element: ET.Element) -> list[_Part]:
+    """A rect's four sides, with quarter-ellipse corners when rounded."""
+    x, y, w, h = (_length(element, k) for k in ("x", "y", "width", "height"))
+    if w < 0 or h < 0:
+        raise _ElementError(f"negative width or height ({w:g} x {h:g})")
+    if w == 0 or h == 0:
+        return []
+    rx, ry = _radii(element)
+    rx, ry = min(rx, w / 2), min(ry, h / 2)
+    if rx == 0 or ry == 0:
+        corners = np.array([(x, y), (x + w, y), (x + w, y + h), (x, y + h), (x, y)], dtype=np.float64)
+        return _lines(corners)
+    # clockwise on screen from the top side: side, corner, side, corner ...
+    ends = [
+        ((x + rx, y), (x + w - rx, y)),
+        ((x + w, y + ry), (x + w, y + h - ry)),
+        ((x + w - rx, y + h), (x + rx, y + h)),
+        ((x, y + h - ry), (x, y + ry)),
+    ]
+    parts: list[_Part] = []
+    for k, (a, b) in enumerate(ends):
+        if a != b:
+            parts.append(("lines", np.array([[a, b]], dtype=np.float64)))
+        c = ends[(k + 1) % 4][0]
+        parts.append(("arc", np.array([*b, *c, rx, ry, 0.0, 0.0, 1.0], dtype=np.float64)))
+    return parts
 
 
 _ARITY = {"M": 2, "L": 2, "H": 1, "V": 1, "C": 6, "S": 4, "Q": 4, "T": 2, "A": 7, "Z": 0}
@@ -707,13 +804,20 @@ def _snippet(d: str, pos: int) -> str:
     return (text if len(d) <= pos + 24 else text + "...").strip()
 
 
-def path_segments(d: str) -> NDArray[np.float64]:
-    """Line segments (n, 2, 2) of SVG path data, in its user units.
+def path_parts(d: str) -> list[_Part]:
+    """Geometry of SVG path data in its user units (see ``_Part``), in order.
 
-    Straight curves (control points on the chord, arcs of radius 0) count as
-    lines; any other curve raises FileFormatError naming the command.
+    Straight curves (control points on the chord, arcs of radius 0) are
+    lines; other ``C S Q T A`` segments are ``bezier`` and ``arc`` parts.
     """
-    segments: list[tuple[tuple[float, float], tuple[float, float]]] = []
+    parts: list[_Part] = []
+    run: list[tuple[tuple[float, float], tuple[float, float]]] = []  # straight segments not yet emitted
+
+    def flush() -> None:
+        if run:
+            parts.append(("lines", np.array(run, dtype=np.float64).reshape(-1, 2, 2)))
+            run.clear()
+
     current = start = (0.0, 0.0)
     previous_control: tuple[float, float] | None = None  # for S and T
     previous_letter = ""
@@ -725,7 +829,7 @@ def path_segments(d: str) -> NDArray[np.float64]:
         if upper == "M":
             current = start = pts[0]
         elif upper == "Z":
-            segments.append((current, start))
+            run.append((current, start))
             current = start
         elif upper in "LHV":
             if upper == "L":
@@ -734,16 +838,16 @@ def path_segments(d: str) -> NDArray[np.float64]:
                 end = (ox + a[0], current[1])
             else:
                 end = (current[0], oy + a[0])
-            segments.append((current, end))
+            run.append((current, end))
             current = end
         elif upper == "A":
             end = (ox + a[5], oy + a[6])
             if end != current:
-                if a[0] != 0.0 and a[1] != 0.0:
-                    raise _ElementError(
-                        f"curved path segment {_command_text(letter, a)!r}; crease lines are straight"
-                    )
-                segments.append((current, end))
+                if a[0] == 0.0 or a[1] == 0.0:
+                    run.append((current, end))
+                else:
+                    flush()
+                    parts.append(("arc", np.array([*current, *end, *a[:5]], dtype=np.float64)))
             current = end
         else:  # C S Q T
             if upper in "ST":
@@ -755,15 +859,152 @@ def path_segments(d: str) -> NDArray[np.float64]:
                 controls, end = ([reflected, pts[0]] if upper == "S" else [reflected]), pts[-1]
             else:
                 controls, end = pts[:-1], pts[-1]
-            if not _straight(current, controls, end):
-                raise _ElementError(
-                    f"curved path segment {_command_text(letter, a)!r}; crease lines are straight"
-                )
-            segments.append((current, end))
+            if _straight(current, controls, end):
+                run.append((current, end))
+            else:
+                flush()
+                parts.append(("bezier", np.array([current, *controls, end], dtype=np.float64)))
             control, current = controls[-1], end
         previous_control, previous_letter = control, upper if control is not None else ""
-    out = np.array(segments, dtype=np.float64).reshape(-1, 2, 2)
-    return out[np.any(out[:, 0] != out[:, 1], axis=1)]
+    flush()
+    return parts
+
+
+def path_segments(d: str, *, tolerance: float | None = None) -> NDArray[np.float64]:
+    """Line segments (n, 2, 2) of SVG path data, in its user units.
+
+    Straight curves (control points on the chord, arcs of radius 0) are single
+    lines; other curves are chains of chords within ``CHORD_ERROR`` x
+    ``tolerance`` of them (default tolerance: :func:`fabkit.planar.default_tolerance`
+    of the path's points and control points). Zero-length pieces are dropped.
+    """
+    segments, _, _, _ = _draw(path_parts(d), None, [np.eye(3)], tolerance)
+    return segments[np.any(segments[:, 0] != segments[:, 1], axis=1)]
+
+
+def _draw(
+    parts: list[_Part],
+    part_matrix: NDArray[np.int64] | None,
+    matrices: list[NDArray[np.float64]],
+    tolerance: float | None,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64], float]:
+    """Parts (in their user units) mapped by their matrices to mm and sampled.
+
+    Args:
+        parts: the geometry, in drawing order.
+        part_matrix: (len(parts),) index into ``matrices`` (3, 3) of each part
+            (None: all the first).
+        tolerance: the drawing tolerance, or None for the default of the
+            mapped points and control points.
+
+    Returns:
+        segments (S, 2, 2) in order, whether each is a chord of a curve (S,),
+        the part of each (S,), and the tolerance used. A curve becomes the
+        chords of :func:`fabkit.curves.sample_beziers` / ``sample_arcs`` with
+        chord error ``CHORD_ERROR x tolerance``; it counts as curved when that
+        takes two chords or more.
+    """
+    n_parts = len(parts)
+    which = np.zeros(n_parts, dtype=np.int64) if part_matrix is None else np.asarray(part_matrix, np.int64)
+    mats = np.asarray(matrices, dtype=np.float64).reshape(-1, 3, 3)
+    kinds = [kind for kind, _ in parts]
+    lines = [k for k in range(n_parts) if kinds[k] == "lines"]
+    beziers = {size: [k for k in range(n_parts) if kinds[k] == "bezier" and len(parts[k][1]) == size] for size in (3, 4)}
+    svg_arcs = [k for k in range(n_parts) if kinds[k] == "arc"]
+    ellipses = [k for k in range(n_parts) if kinds[k] == "ellipse"]
+    arcs_order = svg_arcs + ellipses
+    local_arcs = _local_arcs([parts[k][1] for k in svg_arcs], [parts[k][1] for k in ellipses])
+
+    # every point that is an end point goes through one transform, so ends that meet stay equal
+    line_points = [parts[k][1].reshape(-1, 2) for k in lines]
+    control_points = {size: [parts[k][1] for k in ks] for size, ks in beziers.items()}
+    blocks = [
+        (line_points, [which[k] for k in lines]),
+        *((control_points[size], [which[k] for k in beziers[size]]) for size in (3, 4)),
+    ]
+    point_sets = [np.concatenate(pts) if pts else np.zeros((0, 2)) for pts, _ in blocks]
+    point_matrix = [
+        np.repeat(np.asarray(ms, dtype=np.int64), [len(p) for p in pts]) if pts else np.zeros(0, np.int64)
+        for pts, ms in blocks
+    ]
+    arc_matrix = which[arcs_order] if arcs_order else np.zeros(0, np.int64)
+    arc_points = [local_arcs.centre, local_arcs.start_point, local_arcs.end_point]
+    everything = np.concatenate([*point_sets, *arc_points])
+    every_matrix = np.concatenate([*point_matrix, arc_matrix, arc_matrix, arc_matrix])
+    mapped = _apply(mats, every_matrix, everything)
+    cut = np.cumsum([len(p) for p in point_sets] + [len(arc_matrix)] * 3)[:-1]
+    line_mm, quad_mm, cubic_mm, centre, start_point, end_point = np.split(mapped, cut)
+    lin = mats[arc_matrix, :2, :2]
+    arcs = EllipseArcs(
+        centre,
+        np.einsum("nij,nj->ni", lin, local_arcs.u),
+        np.einsum("nij,nj->ni", lin, local_arcs.v),
+        local_arcs.start,
+        local_arcs.sweep,
+        start_point,
+        end_point,
+    )
+    quad_mm, cubic_mm = quad_mm.reshape(-1, 3, 2), cubic_mm.reshape(-1, 4, 2)
+
+    if tolerance is None:
+        legs = [np.stack([c[:, :-1], c[:, 1:]], axis=2).reshape(-1, 2, 2) for c in (quad_mm, cubic_mm)]
+        tol = default_tolerance(np.concatenate([line_mm.reshape(-1, 2, 2), *legs, arc_polygons(arcs)]))
+    else:
+        tol = float(tolerance)
+    chains: dict[int, tuple[Chains, int]] = {}  # part -> (its family's chains, index in the family)
+    if len(quad_mm) or len(cubic_mm) or len(arcs):
+        error = CHORD_ERROR * tol
+        for family, ks in ((sample_beziers(quad_mm, error), beziers[3]), (sample_beziers(cubic_mm, error), beziers[4])):
+            chains.update({k: (family, i) for i, k in enumerate(ks)})
+        sampled = sample_arcs(arcs, error)
+        chains.update({k: (sampled, i) for i, k in enumerate(arcs_order)})
+
+    line_cut = np.cumsum([len(p) // 2 for p in line_points])
+    line_segments = np.split(line_mm.reshape(-1, 2, 2), line_cut[:-1]) if lines else []
+    line_of = {k: line_segments[i] for i, k in enumerate(lines)}
+    out: list[NDArray[np.float64]] = []
+    flags: list[NDArray[np.bool_]] = []
+    for k in range(n_parts):
+        if k in line_of:
+            piece = line_of[k]
+            flags.append(np.zeros(len(piece), dtype=bool))
+        else:
+            family, i = chains[k]
+            chain = family.chain(i)
+            piece = np.stack([chain[:-1], chain[1:]], axis=1)
+            flags.append(np.full(len(piece), len(piece) >= 2))
+        out.append(piece)
+    if not out:
+        return np.zeros((0, 2, 2)), np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int64), tol
+    counts = [len(p) for p in out]
+    return np.concatenate(out), np.concatenate(flags), np.repeat(np.arange(n_parts), counts), tol
+
+
+def _apply(mats: NDArray[np.float64], which: NDArray[np.int64], points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Points (n, 2) each mapped by its affine matrix ``mats[which]`` (3, 3)."""
+    m = mats[which]
+    x, y = points[:, 0], points[:, 1]
+    return np.column_stack([m[:, 0, 0] * x + m[:, 0, 1] * y + m[:, 0, 2], m[:, 1, 0] * x + m[:, 1, 1] * y + m[:, 1, 2]])
+
+
+def _local_arcs(svg_arcs: list[NDArray[np.float64]], ellipses: list[NDArray[np.float64]]) -> EllipseArcs:
+    """SVG endpoint arcs (9,) then whole ellipses (4,) in centre form, user units,
+    each with its exact end points (a whole ellipse starts and ends at angle 0)."""
+    a = np.asarray(svg_arcs, dtype=np.float64).reshape(-1, 9)
+    arcs = svg_arc_to_centre(a[:, 0:2], a[:, 2:4], a[:, 4], a[:, 5], a[:, 6], a[:, 7] != 0, a[:, 8] != 0)
+    e = np.asarray(ellipses, dtype=np.float64).reshape(-1, 4)
+    zeros = np.zeros(len(e))
+    rim = np.column_stack([e[:, 0] + e[:, 2], e[:, 1]])
+    cat = lambda *xs: np.concatenate(xs)  # noqa: E731
+    return EllipseArcs(
+        cat(arcs.centre, e[:, :2]),
+        cat(arcs.u, np.column_stack([e[:, 2], zeros])),
+        cat(arcs.v, np.column_stack([zeros, e[:, 3]])),
+        cat(arcs.start, zeros),
+        cat(arcs.sweep, zeros + 2 * np.pi),
+        cat(arcs.start_point, rim),  # type: ignore[arg-type]
+        cat(arcs.end_point, rim),  # type: ignore[arg-type]
+    )
 
 
 def _command_text(letter: str, args: list[float]) -> str:

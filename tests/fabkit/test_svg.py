@@ -118,22 +118,31 @@ def test_zero_length_path_pieces_are_dropped():
     np.testing.assert_allclose(path_segments("M 0 0 L 1 0 L 1 0"), [[[0, 0], [1, 0]]])
 
 
-def test_straight_curves_are_lines_and_curved_ones_are_refused():
+def test_straight_curves_are_lines_and_curved_ones_become_chains():
     np.testing.assert_allclose(path_segments("M 0 0 C 1 0 2 0 3 0"), [[[0, 0], [3, 0]]])
     np.testing.assert_allclose(path_segments("M 0 0 Q 1 1 2 2 T 4 4"), [[[0, 0], [2, 2]], [[2, 2], [4, 4]]])
     np.testing.assert_allclose(
         path_segments("M 0 0 c 1 0 2 0 3 0 s 2 0 3 0"), [[[0, 0], [3, 0]], [[3, 0], [6, 0]]]
     )
     np.testing.assert_allclose(path_segments("M 0 0 A 0 5 0 0 1 4 3"), [[[0, 0], [4, 3]]])
-    for d in (
-        "M 0 0 C 0 1 2 1 3 0",
-        "M 0 0 Q 1 1 2 0",
-        "M 0 0 A 5 5 0 0 1 4 3",
-        "M 0 0 C 4 0 5 0 3 0",
-        "M 0 0 L 3 0 S 5 1 6 0",
+    # curved segments: a connected chain from the segment's start to its end (tests/fabkit/test_svg_curves.py
+    # checks the chord error); the small clockwise (on screen) arc of radius 5 from (0, 0) to (4, 3) has its
+    # centre 2.5 sqrt(3) from the chord's midpoint (2, 1.5) along (-0.6, 0.8)
+    for d, end in (
+        ("M 0 0 C 0 1 2 1 3 0", (3, 0)),
+        ("M 0 0 Q 1 1 2 0", (2, 0)),
+        ("M 0 0 A 5 5 0 0 1 4 3", (4, 3)),
+        ("M 0 0 C 4 0 5 0 3 0", (3, 0)),
+        ("M 0 0 L 3 0 S 5 1 6 0", (6, 0)),
     ):
-        with pytest.raises(FileFormatError, match="curved path segment"):
-            path_segments(d)
+        chain = path_segments(d, tolerance=1e-3)
+        assert len(chain) >= 2
+        np.testing.assert_array_equal(chain[0, 0], [0, 0])
+        np.testing.assert_array_equal(chain[-1, 1], end)
+        np.testing.assert_array_equal(chain[1:, 0], chain[:-1, 1])
+    centre = np.array([2, 1.5]) + 2.5 * np.sqrt(3) * np.array([-0.6, 0.8])
+    radius = np.hypot(*(path_segments("M 0 0 A 5 5 0 0 1 4 3", tolerance=1e-3)[:, 0] - centre).T)
+    np.testing.assert_allclose(radius, 5.0, atol=1e-12)
     # arc flags may be written without separators
     assert parse_path_data("M0 0a0 0 0 0110 10")[1] == ("a", [0.0, 0.0, 0.0, 0.0, 1.0, 10.0, 10.0])
 
@@ -535,12 +544,9 @@ def write(tmp_path, text: str, name: str = "cp.svg") -> Path:
             "<path d=\"L 0 0 10 10\">: bad path data at 'L 0 0 10 10' (must start with M)",
         ),
         ('<path id="q" d="M 0 0 L 1" stroke="red"/>', "<path id=\"q\">: bad path data at 'L 1'"),
-        (
-            '<path id="c" d="M 0 0 C 0 5 5 5 5 0" stroke="red"/>',
-            "<path id=\"c\">: curved path segment 'C 0 5 5 5 5 0'",
-        ),
-        ('<circle id="o" cx="1" cy="1" r="1" stroke="red"/>', '<circle id="o">: <circle> is curved'),
-        ('<rect id="r" width="5" height="5" rx="1" stroke="black"/>', '<rect id="r">: rounded corners'),
+        ('<circle id="o" cx="1" cy="1" r="-1" stroke="red"/>', '<circle id="o">: negative radius r (-1)'),
+        ('<ellipse id="e" rx="2" ry="-1" stroke="red"/>', '<ellipse id="e">: negative ry (-1)'),
+        ('<rect id="r" width="5" height="5" rx="-1" stroke="black"/>', '<rect id="r">: negative rx (-1)'),
         (
             '<polygon id="pg" points="0,0 1,1 2" stroke="blue"/>',
             '<polygon id="pg">: points has an odd number',
