@@ -51,7 +51,8 @@ def cut_command(
     from cutfiles.layout import STYLES, layout_parts, layout_single_sheet
     from cutfiles.materials import get_material
     from cutfiles.parts import parts_from_panels
-    from cutfiles.writers import output_base, write_cut_files
+    from cutfiles.writers import output_base, output_paths, write_cut_files
+    from fabkit.io.atomic import distinct_outputs
     from fabkit.io import read
 
     mat = get_material(material, materials_file, thickness=thickness)
@@ -80,8 +81,10 @@ def cut_command(
             layout = layout_parts(parts_from_panels(panels), mat, size, kerf=kerf, crease_pattern=cp)
     use = ", ".join(f"{s.utilisation:.1%}" for s in layout.sheets)
     yield f"nest: {len(layout.parts)} part(s) on {len(layout.sheets)} sheet(s) of {size[0]:g} x {size[1]:g} mm ({use})"
+    planned = output_paths(layout, out)  # refuses names that collide
+    distinct_outputs({"IN": source, **{f"-o ({key})": path for key, path in planned.items()}})
     files = write_cut_files(layout, out, svg=previews, png=previews, assembly=previews)
-    distinct = list(dict.fromkeys(os.path.abspath(f) for f in files))  # output_paths refuses names that collide
+    distinct = list(dict.fromkeys(os.path.abspath(f) for f in files))
     yield f"files: {len(distinct)} written as {output_base(out)}-*: " + ", ".join(f.name for f in files[:4]) + (
         ", ..." if len(files) > 4 else "")
     for note in layout.notes[:5]:

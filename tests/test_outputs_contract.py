@@ -287,7 +287,7 @@ def test_panels_each_output_failing_leaves_the_folder_as_it_was(inputs, tmp_path
     (fresh / "file").write_text("a file")
     before = snapshot(fresh)
     one_line_error(run("panels", inputs["folded"], "-t", 3, "-p", 60, "--step", fresh / "p.step",
-                       "--png", fresh / "file" / "p.png"), "Not a directory")
+                       "--png", fresh / "file" / "p.png"), "is not a directory")
     assert snapshot(fresh) == before
 
 
@@ -296,6 +296,19 @@ def test_panels_refuses_two_outputs_with_one_name_before_any_work(inputs, tmp_pa
                               "--report", tmp_path / "p.png"), "--report and --png both name")
     assert "p.png" in line
     assert snapshot(tmp_path) == {}
+
+
+def test_an_output_never_replaces_the_input(inputs, tmp_path):
+    drawing = tmp_path / "job-1.svg"
+    ok(run("convert", inputs["cp"], drawing))
+    folded = tmp_path / "f.fold"
+    folded.write_bytes(inputs["folded"].read_bytes())
+    before = snapshot(tmp_path)
+    one_line_error(run("cut", drawing, "-m", "cardboard", "--style", "score", "-o", tmp_path / "job.dxf"),
+                   "IN and -o (1.svg) both name")
+    one_line_error(run("panels", folded, "-t", 3, "-p", 60, "--step", tmp_path / "p.step", "--report", folded),
+                   "IN and --report both name")
+    assert snapshot(tmp_path) == before
 
 
 @pytest.mark.parametrize("stem", ["job.v2", "my panels 3.5mm", "ünïcødé λ"])

@@ -73,7 +73,7 @@ def panels_command(
     The STEP, the report and the picture are written together at the end, in
     one output stage (:func:`fabkit.io.atomic.staged_outputs`; it joins the
     command line's): a failure anywhere leaves all three as they were. Two of
-    them with the same path are refused before any work is done.
+    them with the same path, or one with the input's, are refused before any work is done.
     """
     from fabkit.io import read
     from fabkit.io.atomic import atomic_open, distinct_outputs, staged_outputs
@@ -81,7 +81,7 @@ def panels_command(
     from thick_panels import check_collisions as check
     from thick_panels import until_collision as until
 
-    distinct_outputs({"--step": step, "--report": report, "--png": picture})
+    distinct_outputs({"IN": source, "--step": step, "--report": report, "--png": picture})
     motion = motion_to_percent(read(source), percent, frames=samples)
     panels = build_panels(motion.crease_pattern, thickness, style=style, hinge=hinge, fold_range=motion)
     yield (

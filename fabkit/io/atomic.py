@@ -60,6 +60,8 @@ def _make_directories(directory: Path) -> list[Path]:
     while not probe.exists() and probe != probe.parent:
         missing.append(probe)
         probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"cannot make the output directory: {probe} is not a directory", where=str(directory))
     made = []
     for d in reversed(missing):
         try:
