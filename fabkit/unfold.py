@@ -585,29 +585,40 @@ def _refuse_gap(gap, tol, vid, face_ids, home, coords, faces, edges, eids, cut, 
             vertices=(v,),
             where=where,
         )
-    # corner angles at v in 3D: a developable interior vertex sums to 360 deg
-    total = _angle_sum(coords, faces, v)
-    interior = not (at_v & (cut | ~two)).any()
-    detail = f"; its corner angles sum to {np.degrees(total):.6g} deg" + (", not 360" if interior else "")
+    # corner angles in 3D: a developable interior vertex sums to 360 deg; name the worst one
+    sums = corner_angle_sums(coords, faces)
+    on_rim = np.zeros(len(coords), dtype=bool)
+    on_rim[edges[cut | ~two].ravel()] = True
+    excess = np.where(on_rim, 0.0, np.abs(sums - 2 * np.pi))
+    w = int(np.argmax(excess))
+    if excess[w] > 1e-6:
+        detail = f"interior vertex {w}'s corner angles sum to {np.degrees(sums[w]):.6g} deg, not 360"
+        named = (v, w) if w != v else (v,)
+    else:
+        detail = f"vertex {v}'s corner angles sum to {np.degrees(sums[v]):.6g} deg"
+        named = (v,)
     raise InvalidPattern(
-        head + f": the faces around vertex {v} do not unfold flat (the folded form is not developable there"
-        + detail + ")",
+        head + f": the folded form is not developable ({detail})",
         faces=(g, f),
-        vertices=(v,),
+        vertices=named,
         where=where,
     )
 
 
-def _angle_sum(coords: NDArray, faces: NDArray, v: int) -> float:
-    total = 0.0
-    for row in faces:
-        r = row[row >= 0]
-        hits = np.flatnonzero(r == v)
-        for h in hits:
-            p, q = coords[r[h - 1]] - coords[v], coords[r[(h + 1) % len(r)]] - coords[v]
-            c = np.dot(p, q) / (np.linalg.norm(p) * np.linalg.norm(q))
-            total += float(np.arccos(np.clip(c, -1.0, 1.0)))
-    return total
+def corner_angle_sums(coords: NDArray, faces: NDArray) -> NDArray[np.float64]:
+    """Sum (V,) of the 3D corner angles of the faces at every vertex, radians."""
+    valid = faces >= 0
+    idx = np.where(valid, faces, 0)
+    sizes = valid.sum(axis=1)
+    cols = np.arange(faces.shape[1])
+    nxt = np.where(cols[None, :] + 1 < sizes[:, None], cols[None, :] + 1, 0)
+    prv = np.where(cols[None, :] > 0, cols[None, :] - 1, sizes[:, None] - 1)
+    p = coords[idx]
+    u = np.take_along_axis(p, prv[..., None], axis=1) - p
+    w = np.take_along_axis(p, nxt[..., None], axis=1) - p
+    cos = np.einsum("fkd,fkd->fk", u, w) / np.maximum(np.linalg.norm(u, axis=-1) * np.linalg.norm(w, axis=-1), 1e-300)
+    angle = np.arccos(np.clip(cos, -1.0, 1.0))
+    return np.bincount(faces[valid], weights=angle[valid], minlength=len(coords))
 
 
 def mirror(unfolding: Unfolding) -> Unfolding:
@@ -619,7 +630,7 @@ def mirror(unfolding: Unfolding) -> Unfolding:
     (its mountain-valley assignment disagrees with every fold).
     """
     u = unfolding
-    xy = u.vertices_coords * np.array([-1.0, 1.0])
+    xy = u.vertices_coords * np.array([-1.0, 1.0]) + 0.0  # no -0.0
     faces = u.faces_vertices
     sizes = (faces >= 0).sum(axis=1)
     return Unfolding(
