@@ -468,6 +468,16 @@ def test_single_output_commands_fail_without_touching_it(inputs, tmp_path, monke
     assert sorted(snapshot(out)) == [output]
 
 
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes here")
+def test_a_pipe_is_refused_not_replaced(inputs, tmp_path):
+    import stat
+
+    os.mkfifo(tmp_path / "pipe.png")
+    one_line_error(run("render", inputs["cp"], "-o", tmp_path / "pipe.png"), "not a regular file")
+    assert stat.S_ISFIFO(os.lstat(tmp_path / "pipe.png").st_mode)
+    assert os.listdir(tmp_path) == ["pipe.png"]
+
+
 def test_render_failing_mid_write_keeps_the_old_picture(inputs, tmp_path, monkeypatch):
     from matplotlib.figure import Figure
 

@@ -95,9 +95,14 @@ def _name_the_target(err: OSError, tmp: Path, target: Path) -> None:
 
 
 def _check_target(target: Path) -> None:
-    """Refuse a target that is a directory before anything is written to it."""
+    """Refuse a target that is a directory, a device, a pipe or a socket, before anything is written to it.
+
+    (Renaming a file over ``/dev/stdout`` or a named pipe would replace it, not write to it.)
+    """
     if target.is_dir():
         raise InputError("is a directory; give a file name", where=str(target))
+    if os.path.exists(target) and not target.is_file():
+        raise InputError("is not a regular file (a device, pipe or socket); give a file name", where=str(target))
 
 
 def _unlink(path: Path) -> None:
