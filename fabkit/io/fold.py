@@ -23,7 +23,9 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
+from fabkit import limits
 from fabkit.errors import FileFormatError, InvalidPattern, index_list
+from fabkit.io import validate
 from fabkit.io.atomic import atomic_open
 from fabkit.io.jsonfile import read_json
 from fabkit.model import (
@@ -59,7 +61,24 @@ def load_fold(source: PathLike | Mapping[str, Any]) -> dict[str, Any]:
     data = read_json(path)
     if not isinstance(data, dict):
         raise FileFormatError("a FOLD file holds a JSON object at its top level", where=str(path))
+    check_frame_limits(data, where=str(path))
     return data
+
+
+def check_frame_limits(data: Mapping[str, Any], where: str | None = None) -> None:
+    """``file_frames`` a list, its frames within :data:`fabkit.limits.FRAMES`, frames x vertices within
+    :data:`fabkit.limits.FRAME_COORDINATES`: checked before any frame is read."""
+    frames = data.get("file_frames")
+    if frames is None:
+        return
+    if not isinstance(frames, list):
+        raise FileFormatError(f"file_frames must be a list of frames, got {type(frames).__name__}", where=where)
+    limits.FRAMES.check(1 + len(frames), where=where, what="frames (file_frames + 1)")
+    vertices = max(
+        [len(f["vertices_coords"]) for f in [data, *frames] if isinstance(f, dict) and isinstance(f.get("vertices_coords"), list)]
+        or [0]
+    )
+    limits.FRAME_COORDINATES.check((1 + len(frames)) * vertices, where=where, what="frames x vertices")
 
 
 def frame_count(data: Mapping[str, Any]) -> int:
@@ -100,15 +119,23 @@ def frames_classes(data: Mapping[str, Any]) -> list[list[str]]:
 
 
 def _array(frame: Mapping[str, Any], key: str, dtype, where: str, width: int | None = None) -> np.ndarray | None:
+    """A numeric array of the frame, strictly validated (:mod:`fabkit.io.validate`), or None if absent.
+
+    Real JSON numbers only (no strings, booleans or nulls), finite; coordinates
+    within the coordinate limit, index arrays whole numbers that can be indices;
+    the vertex and edge counts within :data:`fabkit.limits.VERTICES` / ``EDGES``.
+    """
     value = frame.get(key)
     if value is None:
         return None
-    try:
-        arr = np.asarray(value, dtype=dtype)
-    except (ValueError, TypeError):
-        raise FileFormatError(f"{key} must be a list of numbers", where=where) from None
-    if width is not None and arr.size and (arr.ndim != 2 or arr.shape[1] not in (width, width + 1)):
-        raise FileFormatError(f"{key} must be a list of [{'x, y' if width == 2 else 'u, v'}] entries", where=where)
+    indices = key == "edges_vertices"
+    if isinstance(value, (list, tuple)):
+        count_limit = limits.EDGES if indices else limits.VERTICES
+        count_limit.check(len(value), where=where, what=f"{key}: {'edge' if indices else 'vertex'} count")
+    widths = None if width is None else (width, width + 1)
+    arr = validate.number_rows(value, key, where=where, widths=widths, bound=math.inf if indices else None)
+    if indices and arr.size:
+        validate.check_indices(arr, key, len(frame.get("vertices_coords") or ()), "vertices", where=where, in_range=False)
     return arr
 
 
@@ -121,6 +148,8 @@ def _faces(frame: Mapping[str, Any], where: str) -> np.ndarray | None:
         raise FileFormatError("faces_vertices must be a list of vertex lists", where=where)
     if not faces:
         return np.zeros((0, 3), dtype=np.int64)
+    limits.VERTICES.check(len(faces), where=where, what="faces_vertices: face count")
+    validate.check_number_lists(faces, "faces_vertices", where=where, holds="integer vertex indices")  # "2" and true are not indices
     sizes = np.array([len(f) for f in faces])
     try:
         flat = np.array(faces) if (sizes == sizes[0]).all() else np.concatenate(faces)
@@ -136,6 +165,8 @@ def _faces(frame: Mapping[str, Any], where: str) -> np.ndarray | None:
     present = ~np.isnan(values)
     if (present & (values != np.round(values))).any():
         raise FileFormatError("faces_vertices must hold integer vertex indices", where=where)
+    n = len(frame.get("vertices_coords") or ())
+    validate.check_indices(values, "faces_vertices", n, "vertices", where=where, padded=True, in_range=False)
     negative = (present & (values < 0)).any(axis=1)
     if negative.any():
         bad = int(np.flatnonzero(negative)[0])
@@ -161,12 +192,17 @@ def _fold_angles_degrees(frame: Mapping[str, Any], assignment: np.ndarray, where
             f"edges_foldAngle has {len(raw) if isinstance(raw, list) else '?'} entries for {len(assignment)} edges",
             where=where,
         )
-    try:
-        deg = np.array([np.nan if a is None else float(a) for a in raw])
-    except (TypeError, ValueError):
-        raise FileFormatError("edges_foldAngle must hold numbers (degrees)", where=where) from None
+    deg = _angles_degrees(raw, where)
     out = np.radians(deg)
     return np.where(np.isnan(out), default, out)
+
+
+def _angles_degrees(raw: list, where: str) -> np.ndarray:
+    """edges_foldAngle entries (E,) degrees as given, NaN for nulls; strings, booleans, non-finite refused."""
+    try:
+        return validate.numbers(raw, "edges_foldAngle", where=where, bound=math.inf, allow_null=True)
+    except FileFormatError as err:
+        raise FileFormatError(f"{str(err).removeprefix(f'{where}: ')} (degrees)", where=where) from None
 
 
 def _orient_ccw(coords: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -263,7 +299,8 @@ def _pattern_index(data: Mapping[str, Any]) -> int | None:
             return i
     for i in range(len(classes)):
         frame = resolve_frame(data, i)
-        coords = np.asarray(frame.get("vertices_coords") or [], dtype=float)
+        coords = _array(frame, "vertices_coords", np.float64, None)
+        coords = np.zeros((0, 2)) if coords is None else coords
         if not _is_flat(coords):
             continue
         if "foldedForm" in classes[i] and not _reads_as_pattern(frame):
@@ -422,7 +459,7 @@ def _states(data: Mapping[str, Any], cp: CreasePattern, cp_index: int, where: st
                 f"the crease pattern {cp.num_edges} edges",
                 where=where,
             )
-        angles = np.radians(np.array([0.0 if a is None else float(a) for a in raw])) if isinstance(raw, list) else None
+        angles = np.radians(np.nan_to_num(_angles_degrees(raw, where), nan=0.0)) if isinstance(raw, list) else None
         percent = frame.get("fabkit:percent")
         if percent is None and angles is not None:
             percent = fold_percent(angles, cp.edges_foldAngle)  # files from elsewhere carry no percent
@@ -475,7 +512,7 @@ def _read_folded_only(data: Mapping[str, Any], where: str) -> tuple[CreasePatter
 
         raw = other.get("edges_foldAngle")
         if isinstance(raw, list) and len(raw) == cp.num_edges:
-            angles = np.radians(np.array([0.0 if a is None else float(a) for a in raw]))
+            angles = np.radians(np.nan_to_num(_angles_degrees(raw, where), nan=0.0))
         else:
             angles, _ = dihedral_angles(coords, cp.faces_vertices, cp.edges_vertices, cp.edges_faces)
             angles = np.where(cp.boundary_edges, 0.0, angles)
@@ -581,10 +618,7 @@ def _optional_degrees(frame: Mapping[str, Any], n_edges: int, where: str) -> np.
         return np.full(n_edges, np.nan)
     if not isinstance(raw, list) or len(raw) != n_edges:
         raise FileFormatError(f"edges_foldAngle must have one entry per edge ({n_edges})", where=where)
-    try:
-        return np.array([np.nan if a is None else float(a) for a in raw])
-    except (TypeError, ValueError):
-        raise FileFormatError("edges_foldAngle must hold numbers (degrees)", where=where) from None
+    return _angles_degrees(raw, where)
 
 
 def _names_other_side(u, assign: np.ndarray, file_deg: np.ndarray) -> bool:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import errno
 import math
+from numbers import Real
 import os
 import re
 import stat
@@ -141,16 +142,35 @@ def _number_text(value: float) -> str:
     return f"{value:g}" if isinstance(value, float) else (str(value) if abs(value) < 10**15 else f"{float(value):g}")
 
 
-def _first_bad_entry(rows: Sequence[Any], key: str, allow_null: bool = False) -> str:
-    """``key[i][j] is "1.5" (a string), not a number`` for the first entry that is not a JSON number."""
-    ok = (int, float, type(None)) if allow_null else (int, float)
+def _first_bad_entry(rows: Sequence[Any], key: str, allow_null: bool = False) -> str | None:
+    """``key[i][j] is "1.5" (a string), not a number`` for the first entry that is not a number, or None.
+
+    The slow path behind :func:`number_rows`' type check: numpy scalars and
+    other real numbers (from mappings built in Python) pass; booleans do not.
+    """
     for i, row in enumerate(rows):
-        if not isinstance(row, list):
+        if not isinstance(row, (list, tuple, np.ndarray)):
             return f"{key}[{i}] is {_kind(row)}, not a list of numbers"
         for j, x in enumerate(row):
-            if isinstance(x, bool) or not isinstance(x, ok):
+            if x is None and allow_null:
+                continue
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, Real):
                 return f"{key}[{i}][{j}] is {_kind(x)}, not a number"
-    return f"{key} must be a list of lists of numbers"
+    return None
+
+
+def check_number_lists(value: Any, key: str, *, where: str | None = None, holds: str = "numbers") -> None:
+    """A JSON list of lists (rows of any lengths) holding only numbers: no strings, booleans, nulls.
+
+    For ragged arrays (``faces_vertices``) that :func:`number_rows` cannot take.
+    """
+    if not isinstance(value, list):
+        raise FileFormatError(f"{key} must be a list of lists of numbers, got {_kind(value)}", where=where)
+    if set(map(type, value)) <= {list} and set(map(type, chain.from_iterable(value))) <= {int, float}:
+        return
+    problem = _first_bad_entry(value, key)
+    if problem:
+        raise FileFormatError(f"{problem} ({key} must hold {holds})", where=where)
 
 
 def number_rows(
@@ -180,15 +200,26 @@ def number_rows(
             number (a string, a boolean, null), rows of different lengths, a
             non-finite entry or one beyond the bound (naming ``key[i][j]``).
     """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf" and value.ndim == 2:
+        arr = value.astype(np.float64)  # a mapping built in Python, not parsed JSON
+        if widths is not None and arr.size and arr.shape[1] not in widths:
+            raise FileFormatError(
+                f"{key} rows have {arr.shape[1]} entries; they must have {' or '.join(map(str, widths))}", where=where
+            )
+        check_finite(arr, key, where=where, bound=bound)
+        return arr
+    if isinstance(value, tuple):
+        value = list(value)
     if not isinstance(value, list):
         raise FileFormatError(f"{key} must be a list of lists of numbers, got {_kind(value)}", where=where)
     if not value:
         return np.zeros((0, 0))
-    if not set(map(type, value)) <= {list}:
-        raise FileFormatError(_first_bad_entry(value, key, allow_null), where=where)
     allowed = {int, float, type(None)} if allow_null else {int, float}
-    if not set(map(type, chain.from_iterable(value))) <= allowed:
-        raise FileFormatError(_first_bad_entry(value, key, allow_null), where=where)
+    if not set(map(type, value)) <= {list} or not set(map(type, chain.from_iterable(value))) <= allowed:
+        problem = _first_bad_entry(value, key, allow_null)  # the fast check failed: find out why
+        if problem:
+            raise FileFormatError(problem, where=where)
+        value = [list(v) for v in value]
     sizes = set(map(len, value))
     if len(sizes) != 1:
         lengths = [len(r) for r in value]
@@ -228,8 +259,13 @@ def numbers(
     """A flat JSON list of numbers (N,) float64, checked as :func:`number_rows` checks rows."""
     if not isinstance(value, list):
         raise FileFormatError(f"{key} must be a list of numbers, got {_kind(value)}", where=where)
-    arr = number_rows([value], key, where=where, bound=bound, allow_null=allow_null) if value else np.zeros((1, 0))
-    return arr[0]
+    if not value:
+        return np.zeros(0)
+    try:
+        return number_rows([value], key, where=where, bound=bound, allow_null=allow_null)[0]
+    except FileFormatError as err:  # checked as one row: name the entry key[j], not key[0][j]
+        text = str(err).removeprefix(f"{where}: ") if where else str(err)
+        raise FileFormatError(text.replace(f"{key}[0][", f"{key}[", 1), where=where) from None
 
 
 def check_finite(arr: NDArray, key: str, *, where: str | None = None, bound: float | None = None) -> None:
@@ -252,7 +288,7 @@ def check_finite(arr: NDArray, key: str, *, where: str | None = None, bound: flo
             raise FileFormatError(f"{text}, not a finite number", where=where)
         if bound is None:
             raise FileFormatError(
-                f"{text}: {limits.COORDINATE.message(abs(found), what='|coordinate|', limit=limit)}", where=where
+                f"{text}, beyond the coordinate limit of +-{limit:g} ({limits.COORDINATE.how_to_raise})", where=where
             )
         raise FileFormatError(f"{text}, outside [-{limit:g}, {limit:g}]", where=where)
 
@@ -281,7 +317,14 @@ def real_number(
 
 # ----------------------------------------------------------------- indices
 def check_indices(
-    values: NDArray[np.float64], key: str, count: int, noun: str, *, where: str | None = None, padded: bool = False
+    values: NDArray[np.float64],
+    key: str,
+    count: int,
+    noun: str,
+    *,
+    where: str | None = None,
+    padded: bool = False,
+    in_range: bool = True,
 ) -> NDArray[np.int64]:
     """Float index entries as int64: integers in ``[0, count)``.
 
@@ -290,15 +333,19 @@ def check_indices(
         key: the array's name (``"edges_vertices"``).
         count: how many ``noun`` there are (the range is ``0 .. count - 1``).
         padded: NaN entries are padding (ragged rows), returned as -1.
+        in_range: False leaves ``[0, count)`` to the caller (whose message names
+            the element) and refuses only what cannot be an index at all: a
+            non-integer, or a magnitude of 2**31 or more (1e20 would wrap to
+            garbage in int64).
 
     Raises:
         FileFormatError: an entry that is not an integer (``key[i][j] is 2.5``),
-            or out of range (``key[i][j] is 1e+20; there are 4 vertices (0..3)``).
+            or out of range (``key[i][j] is 1e+20, not one of the 4 vertices (0..3)``).
     """
     present = ~np.isnan(values) if padded else np.ones(values.shape, dtype=bool)
     with np.errstate(invalid="ignore"):
         whole = values == np.round(values)
-        inside = (values >= 0) & (values < count)
+        inside = (values >= 0) & (values < count) if in_range else np.abs(values) < 2.0**31
     for mask, problem in ((present & ~whole, "not an integer"), (present & ~inside, None)):
         if mask.any():
             at = np.argwhere(mask)[0]
