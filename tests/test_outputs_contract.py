@@ -170,6 +170,25 @@ def fast_panels(monkeypatch):
     monkeypatch.setattr(thick_panels, "build_panels", memo)
 
 
+_LAYOUTS: dict = {}
+
+
+@pytest.fixture()
+def fast_layout(monkeypatch):
+    """``layout_parts`` (nesting) memoised likewise: the same parts on the same stock in every run here."""
+    import cutfiles.layout
+
+    layout = cutfiles.layout.layout_parts
+
+    def memo(parts, material, sheet=(600.0, 400.0), **kwargs):
+        key = (len(parts), material.name, material.thickness, tuple(sheet), kwargs.get("kerf"))
+        if key not in _LAYOUTS:
+            _LAYOUTS[key] = layout(parts, material, sheet, **kwargs)
+        return _LAYOUTS[key]
+
+    monkeypatch.setattr(cutfiles.layout, "layout_parts", memo)
+
+
 @pytest.fixture()
 def quick_previews(monkeypatch):
     """Sheet previews and the assembly map as tiny files through ``atomic_path``, as the real ones write.
@@ -341,13 +360,13 @@ def cut_names(inputs, tmp_path_factory) -> list[str]:
 
 
 def test_cut_each_output_failing_leaves_the_folder_as_it_was(inputs, tmp_path, monkeypatch, cut_names,
-                                                                 quick_previews, fast_panels):
+                                                                 quick_previews, fast_panels, fast_layout):
     out = tmp_path / "out"
     fail_each_output(monkeypatch, out, ["cut", inputs["folded"], "-p", 60, "-m", "mdf-3mm", "-o", out / "job.dxf"],
                      cut_names)
 
 
-def test_cut_failing_writers_and_directories(inputs, tmp_path, monkeypatch, cut_names, fast_panels):
+def test_cut_failing_writers_and_directories(inputs, tmp_path, monkeypatch, cut_names, fast_panels, fast_layout):
     """The real writers: a full disk in the bill of parts, a preview's path a directory, Ctrl-C."""
     import cutfiles.writers
 
@@ -399,7 +418,7 @@ def test_cut_refuses_an_output_folder_as_the_stem(inputs, tmp_path):
     [("job.v2.dxf", "job.v2"), ("sheet-3.5mm", "sheet-3.5mm"), ("my job 3.5 mm.DXF", "my job 3.5 mm"),
      ("ünïcødé λ.dxf", "ünïcødé λ"), ("noext", "noext")],
 )
-def test_cut_names_keep_the_whole_stem(inputs, tmp_path, fast_panels, out, stem):
+def test_cut_names_keep_the_whole_stem(inputs, tmp_path, fast_panels, fast_layout, out, stem):
     text = ok(run("cut", inputs["folded"], "-p", 60, "-m", "mdf-3mm", "-o", tmp_path / out, "--no-previews"))
     expected = sorted(f"{stem}-{tag}" for tag in ("1.dxf", "hinge.dxf", "parts.csv"))
     assert sorted(snapshot(tmp_path)) == expected, text
