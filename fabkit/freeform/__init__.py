@@ -1,0 +1,51 @@
+"""Freeform origami (Tachi): shape a pattern while it stays developable, flat-foldable
+and rigid-foldable; repair drawings that are almost, but not exactly, foldable.
+
+* :func:`build_mesh` - the pattern split into triangles, with every constraint's index arrays.
+* :class:`System` - residual and sparse Jacobian of developability ``G``, flat-foldability
+  ``F``, planarity, and optional pins, planes, glue, mirror pairs, edge lengths.
+* :func:`project`, :func:`step`, :func:`run` - Newton onto the constraints, one
+  constrained step ``dX = -C^+ r + (I - C^+ C) dX0``, a driven run of steps.
+* drivers: :func:`drag_driver`, :func:`fold_driver`, :func:`surface_driver` (sphere,
+  cylinder, hypar, hyperboloid in :mod:`fabkit.freeform.targets`).
+* :func:`repair` - an exactly flat- and rigid-foldable pattern nearest a drawing;
+  :func:`develop` - the crease pattern of a designed folded state.
+* :func:`design` - start, drive and develop in one call (what ``fabkit freeform`` runs).
+"""
+
+from fabkit.freeform.constraints import Options, System, make_options
+from fabkit.freeform.mesh import FreeformMesh, build_mesh
+from fabkit.freeform.repair import Repair, align, develop, repair, start_state
+from fabkit.freeform.solve import (
+    NotConverged,
+    StepLog,
+    drag_driver,
+    fold_driver,
+    project,
+    rigidity_nullity,
+    run,
+    step,
+    tangent,
+)
+
+__all__ = [
+    "FreeformMesh",
+    "build_mesh",
+    "Options",
+    "System",
+    "make_options",
+    "NotConverged",
+    "StepLog",
+    "project",
+    "step",
+    "run",
+    "tangent",
+    "drag_driver",
+    "fold_driver",
+    "rigidity_nullity",
+    "Repair",
+    "repair",
+    "develop",
+    "align",
+    "start_state",
+]
