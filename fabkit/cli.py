@@ -53,6 +53,32 @@ def _checked_tol(tol: Optional[float]) -> Optional[float]:
     return tol
 
 
+def _finite(value: Optional[float], option: str, *, positive: bool = False, minimum: Optional[float] = None) -> None:
+    """Refuse a non-finite option value (nan, inf, 1e400), one that is not positive, or one below ``minimum``."""
+    import math
+
+    if value is None:
+        return
+    if not math.isfinite(value):
+        raise InputError(f"must be a finite number, got {value:g}", where=option)
+    if positive and not value > 0:
+        raise InputError(f"must be a positive number, got {value:g}", where=option)
+    if minimum is not None and value < minimum:
+        raise InputError(f"must be at least {minimum:g}, got {value:g}", where=option)
+
+
+def _checked_frames(frames: int, vertices: int | None = None) -> None:
+    """``--frames`` at least 1, within :data:`fabkit.limits.FRAMES`, and frames x vertices within
+    :data:`fabkit.limits.FRAME_COORDINATES` (checked before folding)."""
+    from fabkit import limits
+
+    if frames < 1:
+        raise InputError(f"--frames must be at least 1, got {frames}")
+    limits.FRAMES.check(frames, what="--frames")
+    if vertices is not None:
+        limits.FRAME_COORDINATES.check(frames * vertices, what=f"--frames {frames} x {vertices} vertices")
+
+
 def _echo_err(message: str) -> None:
     typer.echo(f"fabkit: error: {message}", err=True)
 
@@ -83,7 +109,15 @@ def _pattern_command(name: str, generator: Callable[..., Any]) -> Callable[..., 
 
     def command(**kwargs: Any) -> None:
         out = kwargs.pop("output")
+        from fabkit import limits
         from fabkit.io import write
+
+        for key, value in kwargs.items():
+            if isinstance(value, float):
+                _finite(value, f"--{key.replace('_', '-')}")
+        rows, cols = kwargs.get("rows"), kwargs.get("cols")
+        if isinstance(rows, int) and isinstance(cols, int) and rows > 0 and cols > 0:
+            limits.VERTICES.check((rows + 1) * (cols + 1), what=f"--rows {rows} x --cols {cols}: grid points")
 
         cp = generator(**kwargs)
         write(out, cp)
@@ -316,12 +350,14 @@ def fold_command(
     """
     if not 0.0 < percent <= 100.0:
         raise InputError(f"--percent must be in (0, 100], got {percent:g}")
-    if frames < 1:
-        raise InputError(f"--frames must be at least 1, got {frames}")
+    _checked_frames(frames)
+    from fabkit import limits
     from fabkit.io import read_crease_pattern, write
     from fabkit.rigid import fold
 
     cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
+    limits.FOLD_VERTICES.check(cp.num_vertices, where=str(source), what="vertex count for folding")
+    _checked_frames(frames, cp.num_vertices)
     drive_edges = _parse_indices(drive, "--drive")
     with _progress("folding", total=percent) as report:
         motion = fold(cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=report)
@@ -403,6 +439,9 @@ def panels(
       fabkit panels miura.fold --thickness 3 --percent 70 --step panels.step
       fabkit panels cp.fold -t 6 -p 90 --step p.step --report r.json --check-collisions
     """
+    _finite(thickness, "--thickness", positive=True)
+    _finite(percent, "--percent")
+    _finite(hinge, "--hinge", minimum=0.0)
     from thick_panels.command import default_picture, panels_command
 
     collided = False
@@ -447,6 +486,13 @@ def cut(
       fabkit cut miura.fold --material plywood --percent 60 --sheet 600x400 -o out/job.dxf
       fabkit cut cp.fold -m cardboard --style score -o out/sheet.dxf
     """
+    _finite(thickness, "--thickness", positive=True)
+    _finite(percent, "--percent")
+    _finite(kerf, "--kerf", minimum=0.0)
+    if materials is not None:
+        from fabkit.io.validate import check_regular_file
+
+        check_regular_file(materials)  # not /dev/zero, a pipe or a directory; within the size limit
     from cutfiles.command import cut_command
 
     for line in cut_command(
@@ -485,7 +531,11 @@ def render(
     from fabkit.model import CreasePattern, Motion
     from fabkit.render import render as draw
 
+    from fabkit import limits
+
     obj = read(source, tolerance=_checked_tol(tol))
+    if isinstance(obj, Motion) and output.suffix.lower() == ".gif" and not flat:
+        limits.FRAMES.check(len(obj), where=str(source), what="GIF frames")
     if isinstance(obj, Motion):
         if flat:
             obj = obj.crease_pattern
@@ -513,10 +563,6 @@ def demo(
 
 
 # -------------------------------------------------------------------- main
-def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
-    typer.echo(f"fabkit: warning: {message}", err=True)
-
-
 def main(argv: Optional[list[str]] = None) -> None:
     """Entry point: run one command; exit with its status.
 
@@ -525,11 +571,29 @@ def main(argv: Optional[list[str]] = None) -> None:
     found"), and a failed run leaves every output as it was. FabkitError,
     OSError and usage errors become one line on stderr and exit 2; Ctrl-C one
     line and exit 130; ``--help`` and a bare ``fabkit`` print help, exit 0.
+
+    Warnings (fabkit's own, and numpy's overflow/invalid-value warnings on
+    hostile numbers) are held until the command ends: a run that succeeds
+    prints each once as ``fabkit: warning: ...``; a run that fails prints only
+    its one error line.
     """
     import warnings
 
-    warnings.showwarning = _one_line_warning
-    sys.exit(_run(argv))
+    held: list[str] = []
+    previous = warnings.showwarning
+
+    def hold(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+        held.append(" ".join(str(message).split()))
+
+    warnings.showwarning = hold
+    try:
+        code = _run(argv)
+    finally:
+        warnings.showwarning = previous
+    if code in (0, 1):
+        for text in dict.fromkeys(held):
+            typer.echo(f"fabkit: warning: {text}", err=True)
+    sys.exit(code)
 
 
 class _Failed(Exception):

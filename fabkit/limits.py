@@ -106,7 +106,7 @@ EDGES = Limit("edge count", "FABKIT_MAX_EDGES", 1_500_000)
 FOLD_VERTICES = Limit("vertex count for folding", "FABKIT_MAX_FOLD_VERTICES", 200_000)
 """Vertices of a pattern given to the rigid solver (``fabkit fold``, ``panels``, ``cut``)."""
 
-FRAMES = Limit("frame count", "FABKIT_MAX_FRAMES", 2_000, option="--frames")
+FRAMES = Limit("frame count", "FABKIT_MAX_FRAMES", 2_000)
 """Frames of a motion: ``fold --frames``, FOLD ``file_frames``, GIF frames of ``render``."""
 
 FRAME_COORDINATES = Limit("frames x vertices", "FABKIT_MAX_FRAME_COORDINATES", 20_000_000)
