@@ -1,0 +1,242 @@
+"""The bar-and-hinge model of one sheet: bars, hinges, energy, gradient, sparse Hessian.
+
+Bars on every edge of the triangulated sheet (facet diagonals included), hinges on
+every interior edge of it: creases (``M V U``) spring toward their target times the
+load fraction, everything else (facet diagonals, ``F``/``J`` edges) toward flat.
+The Hessian is assembled from index arrays into a fixed CSC pattern: the scatter of
+the element blocks into the pattern is computed once (:class:`BarHinge`), each
+Newton iteration only sums the block values into it (``np.bincount``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from fabkit.compliant.dihedral import fold_angle_gradients, fold_angle_hessians, fold_angles
+from fabkit.compliant.materials import Stiffness
+from fabkit.errors import InvalidPattern
+from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern
+
+CREASE, FACET = 0, 1
+
+
+@dataclass(frozen=True, eq=False)
+class BarHinge:
+    """Bar-and-hinge discretisation of a single sheet.
+
+    Attributes:
+        crease_pattern: the sheet (original indices); ``triangulated`` its triangulation.
+        bars: (B, 2) vertex pairs = edges of the triangulation; bar b < E is edge b.
+        bar_length: (B,) flat lengths L0.
+        bar_stiffness: (B,) axial stiffness E t a / L0^2, N/mm.
+        hinges: (H, 4) vertices (i, j, k, l) of each hinge (axis j -> k).
+        hinge_edges: (H,) triangulation edge of each hinge.
+        hinge_kind: (H,) CREASE or FACET.
+        hinge_target: (H,) target angle at full load, radians (0 for facets).
+        hinge_stiffness: (H,) K = k L0, N mm/rad.
+        face_of_triangle: (T,) original face of each triangle.
+        fixed: (V,) bool, vertices held at their flat place (the base face).
+    """
+
+    crease_pattern: CreasePattern
+    triangulated: CreasePattern
+    bars: NDArray[np.int64]
+    bar_length: NDArray[np.float64]
+    bar_stiffness: NDArray[np.float64]
+    hinges: NDArray[np.int64]
+    hinge_edges: NDArray[np.int64]
+    hinge_kind: NDArray[np.int64]
+    hinge_target: NDArray[np.float64]
+    hinge_stiffness: NDArray[np.float64]
+    face_of_triangle: NDArray[np.int64]
+    fixed: NDArray[np.bool_]
+
+    @property
+    def num_vertices(self) -> int:
+        return self.crease_pattern.num_vertices
+
+    @cached_property
+    def free_dofs(self) -> NDArray[np.int64]:
+        """Indices (n,) of the free coordinates in the flattened (3V,) vector."""
+        return np.flatnonzero(np.repeat(~self.fixed, 3))
+
+    @cached_property
+    def _pattern(self) -> tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.bool_]]:
+        """CSC pattern over free dofs, scatter index of every kept block entry, keep mask."""
+        dof_map = np.full(3 * self.num_vertices, -1, dtype=np.int64)
+        dof_map[self.free_dofs] = np.arange(len(self.free_dofs))
+        rows, cols = _block_indices(self.bars, self.hinges)
+        r, c = dof_map[rows], dof_map[cols]
+        keep = (r >= 0) & (c >= 0)
+        r, c = r[keep], c[keep]
+        n = len(self.free_dofs)
+        key = c * n + r  # column-major order = CSC order
+        uniq, inverse = np.unique(key, return_inverse=True)
+        pattern = sp.csc_matrix(
+            (np.zeros(len(uniq)), (uniq % n, uniq // n)), shape=(n, n)
+        )
+        pattern.sort_indices()
+        return pattern, inverse, keep
+
+    def hessian_matrix(self, bar_blocks: NDArray, hinge_blocks: NDArray) -> sp.csc_matrix:
+        """The free-dof Hessian (n, n) CSC from element blocks (B, 6, 6) and (H, 12, 12)."""
+        pattern, inverse, keep = self._pattern
+        values = np.concatenate([bar_blocks.reshape(-1), hinge_blocks.reshape(-1)])[keep]
+        data = np.bincount(inverse, weights=values, minlength=pattern.nnz)
+        out = pattern.copy()
+        out.data = data
+        return out
+
+
+def _block_indices(bars: NDArray, hinges: NDArray) -> tuple[NDArray, NDArray]:
+    """Flattened-dof row and column of every entry of the bar and hinge blocks, block order."""
+    def dofs(nodes: NDArray) -> NDArray:
+        return (3 * nodes[:, :, None] + np.arange(3)).reshape(len(nodes), -1)
+
+    out_r, out_c = [], []
+    for nodes in (bars, hinges):
+        d = dofs(nodes)
+        m = d.shape[1]
+        out_r.append(np.repeat(d, m, axis=1).reshape(-1))
+        out_c.append(np.tile(d, (1, m)).reshape(-1))
+    return np.concatenate(out_r), np.concatenate(out_c)
+
+
+def bar_hinge(cp: CreasePattern, stiffness: Stiffness, fixed_face: int, rigid_facets: bool = False) -> BarHinge:
+    """The bar-and-hinge model of one connected sheet ``cp``.
+
+    ``fixed_face``'s vertices keep their flat place (removing the rigid-body
+    motions). Original ``F``/``J`` edges bend with the facet stiffness when
+    ``rigid_facets``, else with the crease stiffness toward flat.
+    """
+    tri = cp.triangulated()
+    xy = tri.vertices_coords
+    bars = tri.edges_vertices
+    length = tri.edges_length
+    area = tri.faces_area
+    share = np.zeros(tri.num_edges)
+    np.add.at(share, tri.faces_edges.reshape(-1), np.repeat(area / 3.0, 3))
+    bar_k = stiffness.membrane * share / length**2
+    ef = tri.edges_faces
+    interior = (ef >= 0).all(axis=1) & ~np.isin(tri.edges_assignment, ["B", "C"])
+    e_ids = np.flatnonzero(interior)
+    j, k = bars[e_ids, 0], bars[e_ids, 1]
+    tv = tri.faces_vertices
+    i = _third_vertex(tv[ef[e_ids, 0]], j, k)
+    l = _third_vertex(tv[ef[e_ids, 1]], j, k)
+    hinges = np.column_stack([i, j, k, l])
+    assign = tri.edges_assignment[e_ids]
+    kind = np.where(np.isin(assign, list(CREASE_ASSIGNMENTS)), CREASE, FACET)
+    target = np.where(kind == CREASE, tri.edges_foldAngle[e_ids], 0.0)
+    original_flat = (kind == FACET) & (e_ids < cp.num_edges)
+    per_length = np.where(kind == CREASE, stiffness.crease, stiffness.facet)
+    if not rigid_facets:
+        per_length = np.where(original_flat, stiffness.crease, per_length)
+    sizes = cp.faces_sizes
+    face_of_triangle = np.repeat(np.arange(cp.num_faces), sizes - 2)
+    if len(face_of_triangle) != tri.num_faces:
+        raise InvalidPattern("the triangulation does not split every face into size - 2 triangles")
+    fixed = np.zeros(cp.num_vertices, dtype=bool)
+    fv = cp.faces_vertices[fixed_face]
+    fixed[fv[fv >= 0]] = True
+    return BarHinge(
+        cp, tri, bars, length, bar_k, hinges, e_ids, kind, target, per_length * length[e_ids],
+        face_of_triangle, fixed,
+    )
+
+
+def _third_vertex(tris: NDArray, a: NDArray, b: NDArray) -> NDArray[np.int64]:
+    """The vertex of each triangle (H, 3) that is neither a nor b."""
+    other = (tris != a[:, None]) & (tris != b[:, None])
+    return tris[np.arange(len(tris)), np.argmax(other, axis=1)]
+
+
+# --------------------------------------------------------------- energy
+@dataclass(frozen=True)
+class Load:
+    """Rest angles of the hinges (H,) and a pin: one hinge held near an angle by a stiff spring.
+
+    ``rest``: the springs' rest angles (target x fraction; 0 for facets);
+    ``pin``: hinge index or -1; ``pin_rest``, ``pin_stiffness`` its spring.
+    """
+
+    rest: NDArray[np.float64]
+    pin: int = -1
+    pin_rest: float = 0.0
+    pin_stiffness: float = 0.0
+
+
+def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray) -> NDArray[np.float64]:
+    """Hinge angles (H,) at x (V, 3), unwrapped to within pi of ``reference`` (H,)."""
+    raw = fold_angles(x, model.hinges)
+    return reference + np.angle(np.exp(1j * (raw - reference)))
+
+
+def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray) -> float:
+    """Total elastic energy (N mm) at positions x (V, 3)."""
+    d = x[model.bars[:, 1]] - x[model.bars[:, 0]]
+    stretch = np.linalg.norm(d, axis=1) - model.bar_length
+    rho = unwrapped_angles(model, x, reference)
+    out = 0.5 * float(np.sum(model.bar_stiffness * stretch**2))
+    out += 0.5 * float(np.sum(model.hinge_stiffness * (rho - load.rest) ** 2))
+    if load.pin >= 0:
+        out += 0.5 * load.pin_stiffness * (rho[load.pin] - load.pin_rest) ** 2
+    return out
+
+
+def energy_parts(
+    model: BarHinge, x: NDArray, load: Load, reference: NDArray, hessian: bool = True
+) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
+    """Energy, gradient over the free dofs (n,), and the free-dof Hessian (n, n) CSC."""
+    nv = model.num_vertices
+    a, b = model.bars[:, 0], model.bars[:, 1]
+    d = x[b] - x[a]
+    length = np.linalg.norm(d, axis=1)
+    u = d / length[:, None]
+    stretch = length - model.bar_length
+    kb = model.bar_stiffness
+    rho = unwrapped_angles(model, x, reference)
+    kh = model.hinge_stiffness.copy()
+    moment = kh * (rho - load.rest)
+    e = 0.5 * float(np.sum(kb * stretch**2)) + 0.5 * float(np.sum(kh * (rho - load.rest) ** 2))
+    if load.pin >= 0:
+        e += 0.5 * load.pin_stiffness * (rho[load.pin] - load.pin_rest) ** 2
+        moment[load.pin] += load.pin_stiffness * (rho[load.pin] - load.pin_rest)
+        kh[load.pin] += load.pin_stiffness
+    grad = np.zeros((nv, 3))
+    f = (kb * stretch)[:, None] * u
+    np.add.at(grad, b, f)
+    np.add.at(grad, a, -f)
+    g_rho = fold_angle_gradients(x, model.hinges)  # (H, 12)
+    np.add.at(grad, model.hinges.reshape(-1), (moment[:, None] * g_rho).reshape(-1, 3))
+    g_free = grad.reshape(-1)[model.free_dofs]
+    if not hessian:
+        return e, g_free, None
+    uu = np.einsum("bi,bj->bij", u, u)
+    block = kb[:, None, None] * (uu + (stretch / length)[:, None, None] * (np.eye(3) - uu))
+    bar_blocks = np.block([[block, -block], [-block, block]]) if len(block) else np.zeros((0, 6, 6))
+    h_rho = fold_angle_hessians(x, model.hinges)
+    hinge_blocks = kh[:, None, None] * np.einsum("hi,hj->hij", g_rho, g_rho) + moment[:, None, None] * h_rho
+    return e, g_free, model.hessian_matrix(bar_blocks, hinge_blocks)
+
+
+def bar_strains(model: BarHinge, x: NDArray) -> NDArray[np.float64]:
+    """Engineering strain (B,) of every bar, (L - L0) / L0."""
+    d = x[model.bars[:, 1]] - x[model.bars[:, 0]]
+    return np.linalg.norm(d, axis=1) / model.bar_length - 1.0
+
+
+def face_strains(model: BarHinge, x: NDArray) -> NDArray[np.float64]:
+    """Mean absolute bar strain (F,) over each original face's triangles' sides."""
+    eps = np.abs(bar_strains(model, x))
+    tri_edges = model.triangulated.faces_edges  # (T, 3)
+    per_tri = eps[tri_edges].mean(axis=1)
+    cp = model.crease_pattern
+    total = np.bincount(model.face_of_triangle, weights=per_tri, minlength=cp.num_faces)
+    count = np.bincount(model.face_of_triangle, minlength=cp.num_faces)
+    return total / np.maximum(count, 1)

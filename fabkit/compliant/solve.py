@@ -1,0 +1,261 @@
+"""Static load stepping of the bar-and-hinge model: Newton with line search.
+
+The load goes from the flat sheet to ``percent`` in ``steps`` increments (frame
+percents are among them). At load p% every crease springs toward p% of its target,
+and the crease furthest along is pinned at exactly p% of its target (a stiff spring
+whose rest angle is corrected until the crease sits there, an augmented-Lagrangian
+pin), so that ``percent`` means what it means for the rigid solver: the crease
+furthest along has reached p% of its target. When another crease overtakes the
+pinned one, the pin moves to it and the step is solved again.
+
+Each step is solved by Newton's method on the total energy: the sparse Hessian over
+the free coordinates, shifted by mu I when it is not positive definite enough for a
+descent direction (mu grows tenfold until it is), factorised by a sparse LU
+(``scipy.sparse.linalg.splu``), and a backtracking (Armijo) line search, so the
+energy decreases at every iteration. The flat start is a bifurcation: the first step
+starts from the flat sheet lifted by the crease signs (valleys up, mountains down: the
+least-squares out-of-plane field whose linearised fold angles are those of the first
+load), as the rigid solver starts along every crease's assignment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from fabkit.compliant.model import CREASE, BarHinge, Load, energy, energy_parts, unwrapped_angles
+from fabkit.compliant.dihedral import fold_angle_gradients
+
+PERCENT_TOLERANCE = 1e-10
+"""How close (a fraction of its target) the crease furthest along must land on a step's percent."""
+
+STEP_PERCENT_TOLERANCE = 1e-3
+"""The same between frames: there the load step's exact percent does not matter."""
+
+MAX_LOAD = 1.25
+"""Largest load fraction (rest angles stay within +-pi)."""
+
+MAX_LOAD_UPDATES = 30
+FLIP_TOLERANCE = 1e-3
+"""Radians a crease may sit on the wrong side of flat before it counts as flipped."""
+
+
+@dataclass
+class StepRecord:
+    """What one load step did."""
+
+    percent: float
+    energy: float
+    newton_iterations: int
+    energies: list[list[float]] = field(default_factory=list)
+    flipped: list[int] = field(default_factory=list)
+    load: float = 0.0
+
+
+@dataclass
+class Newton:
+    """Newton settings: ``max_iterations`` per solve, step tolerance relative to the sheet size."""
+
+    max_iterations: int = 100
+    step_tolerance: float = 1e-11
+    gradient_tolerance: float = 1e-12
+
+
+def _newton(
+    model: BarHinge, x: NDArray, load: Load, reference: NDArray, settings: Newton, scale: float
+) -> tuple[NDArray, NDArray, int, list[float], bool]:
+    """Minimise the energy from x (V, 3). Returns x, unwrapped angles, iterations, energies, converged."""
+    free = model.free_dofs
+    n = len(free)
+    energies: list[float] = []
+    e, g, H = energy_parts(model, x, load, reference)
+    energies.append(e)
+    g_scale = max(float(np.abs(g).max(initial=0.0)), 1e-300)
+    force_unit = float(model.hinge_stiffness.max(initial=1.0)) / max(scale, 1e-300)
+    converged = False
+    mu = 0.0
+    for it in range(1, settings.max_iterations + 1):
+        diag = np.abs(H.diagonal())
+        base = float(diag.mean()) if n else 1.0
+        d = None
+        shift = mu
+        for _ in range(12):
+            A = H + sp.identity(n, format="csc") * shift if shift > 0 else H
+            try:
+                lu = spla.splu(A.tocsc(), permc_spec="COLAMD")
+                cand = -lu.solve(g)
+            except RuntimeError:
+                cand = None
+            if cand is not None and np.isfinite(cand).all() and float(g @ cand) < 0:
+                d = cand
+                break
+            shift = max(10 * shift, 1e-10 * base)
+        mu = 0.0 if shift == mu else shift * 0.1
+        if d is None:
+            break
+        # line search (Armijo), with at most a quarter turn of any hinge per iteration
+        slope = float(g @ d)
+        alpha = 1.0
+        dx = np.zeros(3 * model.num_vertices)
+        accepted = False
+        for _ in range(40):
+            dx[free] = alpha * d
+            y = x + dx.reshape(-1, 3)
+            rho = unwrapped_angles(model, y, reference)
+            if np.abs(rho - reference).max(initial=0.0) <= 0.5 * np.pi:
+                ey = energy(model, y, load, reference)
+                if ey <= e + 1e-4 * alpha * slope:
+                    accepted = True
+                    break
+            alpha *= 0.5
+        if not accepted:
+            # no decrease left to find: the energy is flat to rounding here
+            converged = np.abs(d).max(initial=0.0) <= 1e-6 * scale
+            break
+        x = y
+        reference = rho
+        e, g, H = energy_parts(model, x, load, reference)
+        drop = energies[-1] - e
+        energies.append(e)
+        if drop <= 1e-14 * max(abs(e), 1e-300):
+            converged = True
+            break
+        step = alpha * float(np.abs(d).max(initial=0.0))
+        if step <= settings.step_tolerance * scale or float(np.abs(g).max(initial=0.0)) <= settings.gradient_tolerance * force_unit:
+            converged = True
+            break
+    rho = unwrapped_angles(model, x, reference)
+    return x, rho, it, energies, converged
+
+
+def seed(model: BarHinge, rest: NDArray, scale: float) -> NDArray[np.float64]:
+    """The flat sheet lifted by the crease signs (V, 3): z by least squares on the linearised angles.
+
+    Finds z (free vertices) with ``d rho / d z . z = rest`` in the least-squares sense
+    (every hinge weighted by its stiffness; facets toward 0), by a sparse LU of
+    ``G^T W G + eps I``; valleys rise, mountains sink.
+    """
+    x = np.column_stack([model.crease_pattern.vertices_coords, np.zeros(model.num_vertices)])
+    g = fold_angle_gradients(x, model.hinges).reshape(-1, 4, 3)[:, :, 2]  # d rho / d z (H, 4)
+    zmap = np.full(model.num_vertices, -1, dtype=np.int64)
+    free_v = np.flatnonzero(~model.fixed)
+    zmap[free_v] = np.arange(len(free_v))
+    cols = zmap[model.hinges]
+    keep = cols >= 0
+    rows = np.broadcast_to(np.arange(len(model.hinges))[:, None], cols.shape)
+    G = sp.csr_matrix((g[keep], (rows[keep], cols[keep])), shape=(len(model.hinges), len(free_v)))
+    w = model.hinge_stiffness
+    A = (G.T @ sp.diags(w) @ G).tocsc()
+    A = A + sp.identity(A.shape[0], format="csc") * (1e-9 * float(np.abs(A.diagonal()).mean() or 1.0))
+    z = spla.splu(A, permc_spec="COLAMD").solve(G.T @ (w * rest))
+    x[free_v, 2] = z
+    return x
+
+
+def solve_steps(
+    model: BarHinge,
+    marks: NDArray,
+    steps: int,
+    progress: Callable[[float], None] | None = None,
+    settings: Newton | None = None,
+) -> tuple[list[NDArray], list[NDArray], list[StepRecord]]:
+    """Load-step the model to the percents of ``marks`` (ascending, last = the end).
+
+    Returns positions (V, 3) and hinge angles (H,) at each mark, and a record of
+    every load step.
+    """
+    settings = settings or Newton()
+    cp = model.crease_pattern
+    scale = float(np.ptp(cp.vertices_coords, axis=0).max())
+    target = model.hinge_target
+    creases = np.flatnonzero((model.hinge_kind == CREASE) & (np.abs(target) > 1e-12))
+    end = float(marks[-1])
+    loads = np.union1d(np.linspace(0.0, end, steps + 1)[1:], marks)
+    x = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)])
+    reference = np.zeros(len(model.hinges))
+    ratio = 1.0  # load fraction / percent reached, from the last step
+    history: list[tuple[float, NDArray]] = []  # (fraction reached, x) of the last steps
+    out_x, out_rho, records = [], [], []
+    first = True
+    for p in loads:
+        goal = p / 100.0
+        if first:
+            x = seed(model, target * goal, scale)
+            reference = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
+        elif len(history) >= 2:
+            # predictor: extrapolate the path (Lagrange, in percent) from the last states
+            x = _extrapolate(history, goal)
+            reference = unwrapped_angles(model, x, reference)
+        exact = bool(np.any(np.isclose(p, marks, rtol=0, atol=1e-12)))
+        x, reference, lam, reached, iterations, energies = _load_for_percent(
+            model, x, reference, goal, ratio * goal, creases, settings, scale,
+            PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE,
+        )
+        ratio = lam / max(reached, 1e-300)
+        history = history[-2:] + [(reached, x.copy())]
+        wrong = creases[reference[creases] * np.sign(target[creases]) < -FLIP_TOLERANCE]
+        records.append(
+            StepRecord(float(100 * reached), energies[-1][-1], iterations, energies,
+                       model.hinge_edges[wrong].tolist(), float(lam))
+        )
+        first = False
+        if progress is not None:
+            progress(float(p))
+        if exact:
+            out_x.append(x.copy())
+            out_rho.append(reference.copy())
+    return out_x, out_rho, records
+
+
+def _extrapolate(points: list[tuple[float, NDArray]], p: float) -> NDArray[np.float64]:
+    """Lagrange extrapolation of states (fraction, x) to fraction ``p``."""
+    out = np.zeros_like(points[0][1])
+    for j, (pj, xj) in enumerate(points):
+        w = 1.0
+        for k, (pk, _) in enumerate(points):
+            if k != j:
+                w *= (p - pk) / (pj - pk)
+        out += w * xj
+    return out
+
+
+def _load_for_percent(
+    model: BarHinge, x: NDArray, reference: NDArray, goal: float, lam: float,
+    creases: NDArray, settings: Newton, scale: float, tolerance: float = 1e-10,
+) -> tuple[NDArray, NDArray, float, float, int, list[list[float]]]:
+    """The equilibrium whose crease furthest along sits at ``goal`` (a fraction of its target).
+
+    Secant iteration on the load fraction ``lam`` (every crease springs toward ``lam``
+    times its target), from the guess ``lam``; each evaluation is a Newton solve warm
+    started from the last. Returns x, angles, the load, the fraction reached,
+    Newton iterations and the energies of each solve. The load is capped at
+    ``MAX_LOAD``; a goal beyond reach stops there, with the fraction it reached.
+    """
+    target = model.hinge_target
+    iterations, energies = 0, []
+    history: list[tuple[float, float]] = []
+    for _ in range(MAX_LOAD_UPDATES):
+        lam = float(np.clip(lam, 0.0, MAX_LOAD))
+        rest = np.clip(target * lam, -np.pi, np.pi)
+        x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale)
+        iterations += it
+        energies.append(es)
+        reached = float((reference[creases] / target[creases]).max())
+        history.append((lam, reached))
+        miss = goal - reached
+        if abs(miss) <= tolerance or (lam >= MAX_LOAD and miss > 0):
+            break
+        if len(history) >= 2 and history[-1][0] != history[-2][0]:
+            (l0, r0), (l1, r1) = history[-2], history[-1]
+            slope = (r1 - r0) / (l1 - l0)
+        else:
+            slope = 1.0
+        if not slope > 1e-3:
+            slope = 1.0
+        lam = lam + miss / slope
+    return x, reference, lam, reached, iterations, energies
