@@ -283,6 +283,17 @@ def _validated(
     bad = np.flatnonzero(~np.isfinite(segs).all(axis=(1, 2)))
     if len(bad):
         raise InputError(f"segments {index_list(bad)} have non-finite coordinates")
+    from fabkit import limits
+
+    limits.SEGMENTS.check(n, what="stroke segments")
+    bound = limits.COORDINATE.value
+    bad = np.flatnonzero((np.abs(segs) > bound).any(axis=(1, 2)))
+    if len(bad):  # beyond it cKDTree overflows and GEOS fails: refuse here, naming the limit
+        raise InvalidPattern(
+            f"segments {index_list(bad)} have coordinates beyond +-{bound:g} (e.g. "
+            f"{np.abs(segs[bad[0]]).max():g}; {limits.COORDINATE.how_to_raise})",
+            edges=bad,
+        )
     assign = np.char.upper(np.asarray(assignments, dtype=str)).reshape(-1) if n else np.zeros(0, "<U1")
     if assign.shape != (n,):
         raise InputError(f"{assign.size} assignments for {n} segments")
@@ -310,6 +321,17 @@ def _empty() -> Planar:
 
 
 # ------------------------------------------------------------------ split pass
+def _check_candidates(total: int) -> None:
+    """Refuse a drawing whose candidate crossing pairs exceed :data:`fabkit.limits.CROSSING_CANDIDATES`."""
+    from fabkit import limits
+
+    if total > limits.CROSSING_CANDIDATES.value:
+        raise InvalidPattern(
+            limits.CROSSING_CANDIDATES.message(total, what="candidate crossing pairs (at least)")
+            + ": the strokes cross too often to planarize"
+        )
+
+
 def _split_pass(
     vertices: NDArray[np.float64], edges: NDArray[np.int64], origin: NDArray[np.int64], tol: float
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], bool]:
@@ -324,13 +346,18 @@ def _split_pass(
     low, high = np.minimum(start, end) - tol, np.maximum(start, end) + tol
     boxes = shapely.box(low[:, 0], low[:, 1], high[:, 0], high[:, 1])
     found: list[_Events] = []
+    candidates, total = [], 0
     for lo in range(0, len(boxes), _CHUNK):
-        # candidates: bounding boxes grown by tol overlap; exact tests follow
+        # candidates: bounding boxes grown by tol overlap; exact tests follow, once all are counted
         query, other = tree.query(boxes[lo : lo + _CHUNK])
         query = query + lo
         keep = query < other
+        total += int(keep.sum())
+        _check_candidates(total)
         if keep.any():
-            found.append(_pair_events(vertices, edges, lines, query[keep], other[keep], tol))
+            candidates.append((query[keep], other[keep]))
+    for query, other in candidates:
+        found.append(_pair_events(vertices, edges, lines, query, other, tol))
     events = _Events.concatenate(found)
     if events.empty:
         return vertices, edges, origin, False

@@ -81,6 +81,7 @@ from typing import Mapping, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from fabkit import limits
 from fabkit.errors import FileFormatError, InputError, index_list
 from fabkit.io.atomic import atomic_open
 from fabkit.model import CreasePattern
@@ -261,13 +262,10 @@ def _parse_xml(source: PathLike | str | bytes) -> tuple[ET.Element, str]:
     elif isinstance(source, str) and source.lstrip().startswith("<"):
         text, name = source.encode("utf-8"), "<svg text>"
     else:
+        from fabkit.io.validate import read_regular_bytes
+
         name = os.fspath(source)
-        try:
-            text = Path(source).read_bytes()
-        except FileNotFoundError:
-            raise InputError("no such file", where=name) from None
-        except OSError as err:
-            raise InputError(f"cannot read: {err.strerror or err}", where=name) from None
+        text = read_regular_bytes(source)  # a regular file, with the size cap
     try:
         root = ET.fromstring(text)
     except ET.ParseError as err:
@@ -309,6 +307,8 @@ class _Reader:
         self.ignored: Counter[str] = Counter()
         self.flip_about_drawing = False
         self._using: set[str] = set()
+        self._depth = 0  # elements open on the walk (nesting, with uses expanded)
+        self._visited = 0  # elements walked, uses expanded
 
     def run(self) -> None:
         try:
@@ -336,14 +336,37 @@ class _Reader:
         )
 
     def _walk(self, element: ET.Element, context: _Context, *, is_root: bool = False) -> None:
+        """Visit ``element`` and what it draws; at the root, the expanded size and depth are checked first.
+
+        :data:`fabkit.limits.SVG_ELEMENTS` bounds the elements walked with every
+        ``<use>`` expanded (a doubling chain of 30 uses is 2**30 elements) and
+        :data:`fabkit.limits.SVG_DEPTH` the nesting; both are measured before the
+        walk (:func:`_expansion`, no recursion) and counted again as it goes.
+        """
         if not _in_svg_namespace(element.tag):
             return
+        if is_root:
+            elements, depth = _expansion(element, self.ids)
+            for limit, found in ((limits.SVG_DEPTH, depth), (limits.SVG_ELEMENTS, elements)):
+                if found > limit.value:
+                    raise _ElementError(limit.message(found))
+        self._depth += 1
+        self._visited += 1
         try:
+            for limit, found in ((limits.SVG_DEPTH, self._depth), (limits.SVG_ELEMENTS, self._visited)):
+                if found > limit.value:
+                    raise _ElementError(limit.message(found, what=f"{limit.what} (at least)"))
             self._visit(element, context, is_root)
         except _ElementError as err:
             if err.element is None:
                 err.element = element
             raise
+        except RecursionError:
+            if not is_root:
+                raise
+            raise _ElementError(limits.SVG_DEPTH.message(self._depth, what="SVG element depth")) from None
+        finally:
+            self._depth -= 1
 
     def _visit(self, element: ET.Element, context: _Context, is_root: bool) -> None:
         tag = _local(element.tag)
@@ -381,6 +404,7 @@ class _Reader:
         return _Context(matrix, inherited, opacity)
 
     def _use(self, element: ET.Element, context: _Context) -> None:
+        """Walk the element a ``<use>`` references (its children, for a ``<symbol>``), shifted by x, y."""
         href = element.get("href") or element.get("{http://www.w3.org/1999/xlink}href") or ""
         target = self.ids.get(href[1:]) if href.startswith("#") else None
         if target is None:
@@ -444,6 +468,54 @@ class _Reader:
             layers.append(((4 if important else 2,), prop, value))
         layers.sort(key=lambda item: item[0])
         return {prop: value for _, prop, value in layers if prop in _STYLE_PROPERTIES}
+
+
+def _use_target(element: ET.Element, ids: Mapping[str, ET.Element]) -> ET.Element | None:
+    href = element.get("href") or element.get("{http://www.w3.org/1999/xlink}href") or ""
+    return ids.get(href[1:]) if href.startswith("#") else None
+
+
+def _drawn_children(element: ET.Element, ids: Mapping[str, ET.Element]) -> list[ET.Element]:
+    """What the walk enters below ``element``: a group's children, a use's target (a symbol's children)."""
+    if not _in_svg_namespace(element.tag):
+        return []
+    tag = _local(element.tag)
+    if tag in _GROUPS:
+        return list(element)
+    if tag == "use":
+        target = _use_target(element, ids)
+        if target is None:
+            return []
+        return list(target) if _local(target.tag) == "symbol" else [target]
+    return []
+
+
+def _expansion(root: ET.Element, ids: Mapping[str, ET.Element]) -> tuple[int, int]:
+    """(elements, depth) the walk of ``root`` would visit with every ``<use>`` expanded.
+
+    One iterative post-order pass, each element once (a use chain that doubles
+    30 times is counted, not expanded); a reference to an element still open
+    (a cycle, refused by the walk) counts nothing.
+    """
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    open_: set[int] = set()
+    stack: list[tuple[ET.Element, bool]] = [(root, False)]
+    while stack:
+        element, children_done = stack.pop()
+        key = id(element)
+        if children_done:
+            kids = [id(c) for c in _drawn_children(element, ids)]
+            size[key] = 1 + sum(size.get(k, 0) for k in kids)
+            depth[key] = 1 + max((depth.get(k, 0) for k in kids), default=0)
+            open_.discard(key)
+            continue
+        if key in size or key in open_:
+            continue
+        open_.add(key)
+        stack.append((element, True))
+        stack.extend((c, False) for c in _drawn_children(element, ids) if id(c) not in size and id(c) not in open_)
+    return size[id(root)], depth[id(root)]
 
 
 def _local(tag: str) -> str:
