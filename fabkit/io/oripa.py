@@ -72,14 +72,13 @@ import warnings
 import xml.etree.ElementTree as ET
 from collections import Counter
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Union
 from xml.parsers import expat
 
 import numpy as np
 from numpy.typing import NDArray
 
-from fabkit.errors import FileFormatError, InputError
+from fabkit.errors import FileFormatError
 from fabkit.io.atomic import atomic_open
 from fabkit.model import CreasePattern
 from fabkit.planar import crease_pattern_from_strokes
@@ -182,15 +181,10 @@ def read_oripa(path: PathLike, *, tolerance: float | None = None) -> CreasePatte
 
 def read_oripa_lines(path: PathLike) -> OripaLines:
     """Every line of an ORIPA ``.cp`` or ``.opx`` file (see :func:`read_oripa`), unplanarized."""
+    from fabkit.io.validate import read_regular_bytes
+
     name = os.fspath(path)
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise InputError("no such file", where=name) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a file", where=name) from None
-    except OSError as err:
-        raise InputError(f"cannot read: {err.strerror or err}", where=name) from None
+    data = read_regular_bytes(name)  # a regular file (not a pipe, device, directory), with the size cap
     if _looks_like_xml(data):
         return _opx_lines(data, name)
     return _cp_lines(data, name)
@@ -234,6 +228,14 @@ def _coordinate(text: str, where: str, field: str, name: str) -> float:
     value = float(text)
     if not math.isfinite(value):
         raise FileFormatError(f"{where}: {field} {text!r} is out of range", where=name)
+    from fabkit import limits
+
+    bound = limits.COORDINATE.value
+    if abs(value) > bound:
+        raise FileFormatError(
+            f"{where}: {field} {text!r} is beyond the coordinate limit of +-{bound:g} ({limits.COORDINATE.how_to_raise})",
+            where=name,
+        )
     return value
 
 
