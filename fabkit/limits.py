@@ -85,7 +85,7 @@ FILE_BYTES = Limit("file size (bytes)", "FABKIT_MAX_FILE_BYTES", 256 * MB)
 JSON_DEPTH = Limit("JSON nesting depth", "FABKIT_MAX_JSON_DEPTH", 64)
 """Arrays and objects inside each other (FOLD needs 4; faceOrders, metadata a few more)."""
 
-SVG_DEPTH = Limit("SVG element depth", "FABKIT_MAX_SVG_DEPTH", 256)
+SVG_DEPTH = Limit("SVG element depth", "FABKIT_MAX_SVG_DEPTH", 128)
 """Nested groups, ``<svg>`` and ``<use>`` references, counted along one path from the root."""
 
 SVG_ELEMENTS = Limit("SVG expanded element count", "FABKIT_MAX_SVG_ELEMENTS", 200_000)
