@@ -886,9 +886,11 @@ def path_parts(d: str) -> list[_Part]:
     run: list[tuple[tuple[float, float], tuple[float, float]]] = []  # straight segments not yet emitted
 
     def flush() -> None:
-        if run:
-            parts.append(("lines", np.array(run, dtype=np.float64).reshape(-1, 2, 2)))
-            run.clear()
+        segments = np.array(run, dtype=np.float64).reshape(-1, 2, 2)
+        segments = segments[np.any(segments[:, 0] != segments[:, 1], axis=1)]  # zero-length pieces go
+        if len(segments):
+            parts.append(("lines", segments))
+        run.clear()
 
     current = start = (0.0, 0.0)
     previous_control: tuple[float, float] | None = None  # for S and T
