@@ -40,7 +40,9 @@ from typing import Any, Mapping, Sequence, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fabkit import limits
 from fabkit.errors import FileFormatError, InputError
+from fabkit.io import validate
 from fabkit.io.jsonfile import read_json
 from fabkit.model import readonly
 
@@ -219,12 +221,12 @@ def _closed_ring_dropped(ring: NDArray) -> NDArray:
 
 # ----------------------------------------------------------------- parsing
 def _points(value: Any, key: str, where: str | None, *, minimum: int, width: int = 2) -> NDArray:
+    """(N, width) points: real JSON numbers (not strings or booleans), finite, within the coordinate
+    limit (:func:`fabkit.io.validate.number_rows`), at most :data:`fabkit.limits.VERTICES` of them."""
     if not isinstance(value, (list, tuple)):
         raise FileFormatError(f"{key} must be a list of [x, y] points", where=where)
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise FileFormatError(f"{key} must be a list of [x, y] points (numbers)", where=where) from None
+    limits.VERTICES.check(len(value), where=where, what=f"{key}: point count")
+    arr = validate.number_rows(list(value), key, where=where)
     if arr.ndim != 2 or arr.shape[1] != width:
         raise FileFormatError(
             f"{key} must be a list of {'[x, y]' if width == 2 else '[x, y, z]'} points", where=where
@@ -422,9 +424,10 @@ def validate_geometry(fold_map: FoldMap, *, where: str | None = None) -> None:
     if not (h > 0 and math.isfinite(h)):
         raise InputError(f"resolution must be positive, got {h:g}", where=where)
     triangles = 4 * fold_map.area / (math.sqrt(3) * h * h)
-    if triangles > 5e6:
+    if triangles > limits.TRIANGLES.value:
         raise InputError(
-            f"resolution {h:g} gives about {triangles:.3g} triangles (limit 5e6); use a coarser resolution",
+            f"resolution {h:g} gives about {triangles:.3g} triangles, over the limit of "
+            f"{limits.TRIANGLES.value:.3g}: use a coarser resolution ({limits.TRIANGLES.how_to_raise})",
             where=where,
         )
     sheet = fold_map.polygon()
