@@ -31,10 +31,19 @@ def _cross_matrix(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Row-wise cross products (H, 3) (np.cross costs more in overhead on small arrays)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def _parts(x: NDArray[np.float64], hinges: NDArray[np.int64]):
     xi, xj, xk, xl = (x[hinges[:, c]] for c in range(4))
     r_ij, e, r_kl = xi - xj, xk - xj, xk - xl
-    m, n = np.cross(r_ij, e), np.cross(e, r_kl)
+    m, n = _cross(r_ij, e), _cross(e, r_kl)
     return r_ij, e, r_kl, m, n
 
 
@@ -42,7 +51,7 @@ def fold_angles(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np
     """Fold angles (H,) radians in (-pi, pi] of hinges (H, 4) at positions x (V, 3)."""
     r_ij, e, r_kl, m, n = _parts(x, hinges)
     e_hat = e / np.linalg.norm(e, axis=1)[:, None]
-    sin = np.einsum("ij,ij->i", np.cross(m, n), e_hat)
+    sin = np.einsum("ij,ij->i", _cross(m, n), e_hat)
     return np.arctan2(sin, -np.einsum("ij,ij->i", m, n))
 
 

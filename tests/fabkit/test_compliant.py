@@ -1,0 +1,165 @@
+"""The compliant (bar-and-hinge) solver: derivatives against finite differences, closed
+forms (one crease), the rigid solver as an oracle (degree-4 vertex, Miura-ori), and real
+non-rigid patterns (Origami Simulator's bird and waterbomb bases)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabkit.compliant import Stiffness, fold
+from fabkit.compliant.dihedral import fold_angle_gradients, fold_angle_hessians, fold_angles
+from fabkit.compliant.model import Load, bar_hinge, energy, energy_parts
+from fabkit.errors import InputError
+from fabkit.model import CreasePattern
+from fabkit.patterns import miura
+from fabkit.patterns.vertex import single_vertex
+from fabkit.rigid import fold as rigid_fold
+from fabkit.rigid.positions import root_face
+
+CORPUS = Path(__file__).resolve().parents[1] / "data" / "corpus" / "origami_simulator"
+STIFF_FACETS = Stiffness(facet=100.0)
+"""Facets 10^4 times stiffer than creases: the rigid-panel limit the rigid solver models."""
+
+
+def aligned_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest vertex distance between point sets (V, 3) after the best rigid alignment (Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(u @ vt))
+    r = u @ np.diag([1.0, 1.0, d]) @ vt
+    return float(np.linalg.norm((a - ca) @ r - (b - cb), axis=1).max())
+
+
+def one_crease(angle_deg: float = 180.0) -> CreasePattern:
+    """A 2 x 1 rectangle split by one valley crease (edge 0) along x = 1."""
+    v = [(1, 0), (1, 1), (0, 0), (2, 0), (2, 1), (0, 1)]
+    e = [(0, 1), (2, 0), (0, 3), (3, 4), (4, 1), (1, 5), (5, 2)]
+    return CreasePattern(v, e, list("VBBBBBB"), np.radians([angle_deg, 0, 0, 0, 0, 0, 0]))
+
+
+# ------------------------------------------------------------------ derivatives
+def test_fold_angle_sign_and_value_by_hand() -> None:
+    # axis along x from j to k, wing i on the left (+y), l on the right, both raised: a valley
+    t = np.radians(30.0)
+    x = np.array([[0.5, np.cos(t), np.sin(t)], [0, 0, 0], [1, 0, 0], [0.5, -np.cos(t), np.sin(t)]])
+    assert fold_angles(x, np.array([[0, 1, 2, 3]]))[0] == pytest.approx(2 * t, abs=1e-12)
+    x[:, 2] *= -1
+    assert fold_angles(x, np.array([[0, 1, 2, 3]]))[0] == pytest.approx(-2 * t, abs=1e-12)
+
+
+def test_gradient_and_hessian_match_finite_differences() -> None:
+    rng = np.random.default_rng(7)
+    base = np.array([[0.5, 1, 0.3], [0, 0, 0], [1, 0, 0], [0.5, -1, 0.3]])
+    xs = base[None] + rng.normal(0, 0.2, (6, 4, 3))
+    x = xs.reshape(-1, 3)
+    hinges = np.arange(24).reshape(6, 4)
+    g, h = fold_angle_gradients(x, hinges), fold_angle_hessians(x, hinges)
+    eps = 1e-6
+    for t in range(12):
+        d = np.zeros((6, 4, 3))
+        d.reshape(6, 12)[:, t] = eps
+        d = d.reshape(-1, 3)
+        fd = (fold_angles(x + d, hinges) - fold_angles(x - d, hinges)) / (2 * eps)
+        np.testing.assert_allclose(g[:, t], fd, atol=1e-8)
+        fdh = (fold_angle_gradients(x + d, hinges) - fold_angle_gradients(x - d, hinges)) / (2 * eps)
+        np.testing.assert_allclose(h[:, t, :], fdh, atol=1e-7)
+    np.testing.assert_allclose(h, h.transpose(0, 2, 1), atol=1e-12)
+
+
+def test_energy_gradient_and_sparse_hessian_match_finite_differences() -> None:
+    cp = miura(2, 2)
+    model = bar_hinge(cp, Stiffness(), root_face(cp))
+    rng = np.random.default_rng(3)
+    x = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)]) + rng.normal(0, 0.5, (cp.num_vertices, 3))
+    ref = np.zeros(len(model.hinges))
+    load = Load(model.hinge_target * 0.3)
+    e, g, hess = energy_parts(model, x, load, ref)
+    free = model.free_dofs
+    assert e == pytest.approx(energy(model, x, load, ref), rel=1e-12)
+    eps = 1e-6
+    for t in rng.choice(len(free), 8, replace=False):
+        d = np.zeros(3 * cp.num_vertices)
+        d[free[t]] = eps
+        d = d.reshape(-1, 3)
+        fd = (energy(model, x + d, load, ref) - energy(model, x - d, load, ref)) / (2 * eps)
+        assert g[t] == pytest.approx(fd, rel=1e-5, abs=1e-6)
+        _, gp, _ = energy_parts(model, x + d, load, ref, hessian=False)
+        _, gm, _ = energy_parts(model, x - d, load, ref, hessian=False)
+        np.testing.assert_allclose(hess[:, t].toarray().ravel(), (gp - gm) / (2 * eps), rtol=1e-4, atol=1e-4)
+
+
+# ------------------------------------------------------------------ closed forms
+@pytest.mark.parametrize("percent", [50.0, 100.0])
+def test_single_crease_folds_to_its_target_exactly(percent: float) -> None:
+    m = fold(one_crease(), percent)
+    assert m.edges_foldAngle[-1, 0] == pytest.approx(np.pi * percent / 100, abs=1e-8)
+    assert m.percents[-1] == percent
+    assert m.faces_strain.max() < 1e-9
+    # the two far edges, unit distance from the crease each side: 2 sin(half the dihedral) apart
+    a = np.pi * percent / 100
+    d = np.linalg.norm(m.vertices_coords[-1][[3, 4]] - m.vertices_coords[-1][[2, 5]], axis=1)
+    np.testing.assert_allclose(d, 2 * np.sin((np.pi - a) / 2), atol=1e-7)
+
+
+def test_degree_four_vertex_follows_the_rigid_kinematics() -> None:
+    cp = single_vertex([60, 120, 120, 60], "MVVV")
+    for percent in (30.0, 70.0):
+        soft = fold(cp, percent)
+        rigid = rigid_fold(cp, percent)
+        assert aligned_gap(soft.vertices_coords[-1], rigid.vertices_coords[-1]) < 1e-5 * 100
+        np.testing.assert_allclose(soft.edges_foldAngle[-1, :4], rigid.edges_foldAngle[-1, :4], atol=1e-4)
+
+
+def test_rigid_foldable_miura_matches_the_rigid_solver() -> None:
+    cp = miura(3, 3)
+    size = float(np.ptp(cp.vertices_coords, axis=0).max())
+    soft = fold(cp, 90.0, frames=3, stiffness=STIFF_FACETS, steps=6)
+    rigid = rigid_fold(cp, 90.0, frames=3)
+    np.testing.assert_allclose(soft.percents, [30, 60, 90])
+    for k in range(3):
+        assert aligned_gap(soft.vertices_coords[k], rigid.vertices_coords[k]) < 1e-3 * size
+    assert soft.faces_strain.max() < 1e-5
+    assert soft.report["flipped_creases"] == []
+
+
+# ------------------------------------------------------------------ real patterns
+@pytest.mark.parametrize("name", ["birdBase.svg", "waterbombBase.svg"])
+def test_real_bases_fold_to_90_percent_without_flips(name: str) -> None:
+    from fabkit.io import read_crease_pattern
+
+    cp = read_crease_pattern(CORPUS / name)
+    m = fold(cp, 90.0, steps=6)
+    assert m.percents[-1] == 90.0
+    assert m.report["flipped_creases"] == []
+    for step in m.report["steps"]:
+        assert step["flipped_creases"] == []
+    # Newton with a line search: the energy never rises within a solve
+    from fabkit.compliant.model import bar_hinge as _bh  # noqa: F401
+
+    assert all(np.isfinite(m.faces_strain[-1]))
+    assert m.report["max_strain"] < 0.05
+    crease = np.isin(cp.edges_assignment, ["M", "V"])
+    assert (np.sign(m.edges_foldAngle[-1, crease]) == np.sign(cp.edges_foldAngle[crease])).mean() > 0.9
+
+
+def test_energy_decreases_within_every_newton_solve() -> None:
+    from fabkit.compliant.solve import solve_steps
+
+    cp = single_vertex([60, 120, 120, 60], "MVVV")
+    model = bar_hinge(cp, Stiffness(), root_face(cp))
+    _, _, records = solve_steps(model, np.array([90.0]), 5)
+    for r in records:
+        for solve in r.energies:
+            assert np.all(np.diff(solve) <= 1e-12 * max(abs(solve[0]), 1.0))
+
+
+def test_refusals() -> None:
+    with pytest.raises(InputError, match="percent"):
+        fold(one_crease(), 0.0)
+    with pytest.raises(InputError, match="drive"):
+        fold(one_crease(), 50.0, drive=[0])
+    with pytest.raises(InputError, match="thickness"):
+        Stiffness(thickness=-1.0)
