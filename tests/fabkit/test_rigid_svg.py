@@ -100,7 +100,8 @@ def assert_valid_rigid_state(cp: CreasePattern, motion) -> np.ndarray:
 
 
 def test_every_fixture_has_a_decided_outcome():
-    found = {p.relative_to(DATA).as_posix() for p in DATA.rglob("*.svg")}
+    # curved/ holds curved-crease patterns, read by test_svg_curves.py; their folding is not decided here
+    found = {p.relative_to(DATA).as_posix() for p in DATA.rglob("*.svg") if p.parent.name != "curved"}
     assert found == set(FOLDS)
 
 
