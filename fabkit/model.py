@@ -580,33 +580,56 @@ def faces_from_graph(coords: NDArray, edges: NDArray, assignments: NDArray | Non
     first = fans.offsets[origin]
     prev_in_fan = np.where(np.arange(n_h) == first, fans.offsets[origin + 1] - 1, prev_in_fan)
     nxt = prev_in_fan[twin]
-    # cycles of the permutation nxt
-    cycle_of = np.full(n_h, -1, dtype=np.int64)
-    cycles: list[list[int]] = []
-    for start in range(n_h):
-        if cycle_of[start] >= 0:
-            continue
-        cyc = []
-        h = start
-        while cycle_of[h] < 0:
-            cycle_of[h] = len(cycles)
-            cyc.append(h)
-            h = nxt[h]
-        cycles.append(cyc)
+    cycle_of_h, position = _permutation_cycles(nxt)
+    n_cycles = int(cycle_of_h.max()) + 1
     # signed area of every cycle from its half-edges (no padding of the huge outer cycle)
-    cycle_of_h = cycle_of
     o, t = coords[origin], coords[target]
     cross = o[:, 0] * t[:, 1] - t[:, 0] * o[:, 1]
-    area = 0.5 * np.bincount(cycle_of_h, weights=cross, minlength=len(cycles))
+    area = 0.5 * np.bincount(cycle_of_h, weights=cross, minlength=n_cycles)
     scale = max(1.0, float(np.ptp(coords, axis=0).max())) ** 2
     ccw = area > 1e-12 * scale
     if assignments is not None:
         border = np.isin(np.asarray(assignments)[fans.edges], ["B", "C"])
         # a hole: a CCW cycle of B/C edges only, with paper (a CCW cycle) beyond every edge
         not_hole = ~border | ~ccw[cycle_of_h[twin]]
-        hole = np.bincount(cycle_of_h, weights=not_hole, minlength=len(cycles)) == 0
+        hole = np.bincount(cycle_of_h, weights=not_hole, minlength=n_cycles) == 0
         ccw &= ~hole
-    return pad_faces([origin[cycles[ci]] for ci in np.flatnonzero(ccw)])
+    kept = np.flatnonzero(ccw[cycle_of_h])
+    order = kept[np.lexsort((position[kept], cycle_of_h[kept]))]
+    sizes = np.bincount(cycle_of_h[order], minlength=n_cycles)[np.flatnonzero(ccw)]
+    out = np.full((len(sizes), max(int(sizes.max(initial=0)), 3)), -1, dtype=np.int64)
+    rows = np.repeat(np.arange(len(sizes)), sizes)
+    cols = np.arange(len(order)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    out[rows, cols] = origin[order]
+    return out
+
+
+def _permutation_cycles(nxt: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Cycles of a permutation (N,): the cycle of each element, numbered by their smallest
+    element, and its position along the cycle from that element (list ranking by pointer
+    jumping, O(N log N), no Python loop over elements)."""
+    n = len(nxt)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    graph = coo_matrix((np.ones(n), (np.arange(n), nxt)), shape=(n, n))
+    labels = connected_components(graph, directed=False)[1]
+    root = np.full(labels.max() + 1, n, dtype=np.int64)
+    np.minimum.at(root, labels, np.arange(n))
+    cycle = np.empty_like(labels)
+    cycle[np.argsort(root, kind="stable")] = np.arange(len(root))
+    is_root = root[labels] == np.arange(n)
+    prev = np.empty(n, dtype=np.int64)
+    prev[nxt] = np.arange(n)
+    jump = np.where(is_root, np.arange(n), prev)
+    dist = (~is_root).astype(np.int64)
+    while True:
+        step = dist[jump]
+        if not step.any():
+            break
+        dist = dist + step
+        jump = jump[jump]
+    return cycle[labels].astype(np.int64), dist
 
 
 def _validate_graph(coords: NDArray, edges: NDArray) -> None:

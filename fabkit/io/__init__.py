@@ -53,6 +53,9 @@ def read(path: PathLike, *, tolerance: float | None = None) -> CreasePattern | M
     from fabkit.io.fold import read_folded
 
     cp, states = read_folded(path)
+    from fabkit.planar import check_faces_against_graph
+
+    check_faces_against_graph(cp, where=str(path))  # each face the edges bound, listed once
     return Motion.from_states(states) if states else cp
 
 

@@ -364,3 +364,19 @@ def test_a_rounded_miura_imports_with_the_faces_it_was_drawn_with():
         out = crease_pattern_from_strokes(strokes[order], assign[order])
     assert (out.num_vertices, out.num_edges, out.num_faces) == (cp.num_vertices, cp.num_edges, 132)
     assert sorted(out.edges_assignment) == sorted(cp.edges_assignment)
+
+
+def test_faces_a_file_lists_must_be_the_faces_its_edges_bound():
+    from fabkit.model import CreasePattern, _permutation_cycles
+    from fabkit.planar import check_faces_against_graph
+
+    # hand-checked: the permutation 0->1->2->0, 3->4->3, 5->5
+    cycle, position = _permutation_cycles(np.array([1, 2, 0, 4, 3, 5]))
+    assert cycle.tolist() == [0, 0, 0, 1, 1, 2] and position.tolist() == [0, 1, 2, 0, 1, 0]
+    # a square split by its diagonal: two triangles, listed in any rotation
+    v, e = [[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1], [1, 2], [2, 3], [3, 0], [0, 2]]
+    check_faces_against_graph(CreasePattern(v, e, list("BBBBV"), faces_vertices=[[2, 0, 1], [0, 2, 3]]))
+    with pytest.raises(InvalidPattern, match="listed twice"):
+        check_faces_against_graph(CreasePattern(v, e, list("BBBBV"), faces_vertices=[[0, 1, 2], [1, 2, 0], [0, 2, 3]]))
+    with pytest.raises(InvalidPattern, match="leaves out 1 face"):
+        check_faces_against_graph(CreasePattern(v, e, list("BBBBV"), faces_vertices=[[0, 1, 2]]))
