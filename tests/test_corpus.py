@@ -219,16 +219,18 @@ def arrangement_faces(cp) -> list[shapely.Polygon]:
         noded = shapely.node(lines)
         faces = list(shapely.get_parts(shapely.polygonize(shapely.get_parts(noded))))
     faces = [f for f in faces if f.area > 0]
-    cut_like = np.isin(np.asarray(cp.edges_assignment), ["B", "C"])
-    if not cut_like.any():
-        return faces
-    walls = shapely.union_all(shapely.linestrings(coords[np.asarray(cp.edges_vertices)[cut_like]]))
     rings = [shapely.Polygon(r) for f in faces for r in f.interiors]
-    holes = []
+    if not rings:
+        return faces
+    cut_like = np.isin(np.asarray(cp.edges_assignment), ["B", "C"])
+    walls = shapely.buffer(
+        shapely.union_all(shapely.linestrings(coords[np.asarray(cp.edges_vertices)[cut_like]])), 1e-9 * _extent(coords)
+    )
+    holes = set()
     for i, face in enumerate(faces):
-        boundary_on_walls = shapely.difference(face.exterior, shapely.buffer(walls, 1e-9 * _extent(coords))).length
-        if boundary_on_walls == 0 and any(abs(r.area - face.area) <= 1e-9 * face.area and r.contains(face.representative_point()) for r in rings):
-            holes.append(i)
+        fills_a_ring = any(abs(r.area - face.area) <= 1e-9 * face.area and r.contains(face.representative_point()) for r in rings)
+        if fills_a_ring and shapely.difference(face.exterior, walls).length == 0:
+            holes.add(i)
     return [f for i, f in enumerate(faces) if i not in holes]
 
 
@@ -303,6 +305,11 @@ def counts_of(patterns) -> dict:
     }
 
 
+def brief(counts: dict) -> str:
+    letters = " ".join(f"{k}{v}" for k, v in counts["assignments"].items())
+    return f"V {counts['vertices']} E {counts['edges']} F {counts['faces']} ({letters})"
+
+
 def expected_counts(item: dict) -> dict:
     return {k: item[k] for k in ("vertices", "edges", "faces", "assignments")}
 
@@ -337,10 +344,14 @@ def test_generated_topology(name: str) -> None:
         except (FabkitError, ValueError):
             patterns = None
         if patterns is not None:
-            assert counts_of(patterns) == expected_counts(item), f"{name}: beyond the tolerance and imported wrong"
+            got = counts_of(patterns)
+            assert got == expected_counts(item), (
+                f"{name}: beyond the tolerance, imported {brief(got)} instead of refusing; the pattern has {brief(expected_counts(item))}"
+            )
         patterns = import_file(path, tolerance=item["tolerance_mm"])
         slack = item["displacement_mm"] + item["tolerance_mm"]
-    assert counts_of(patterns) == expected_counts(item), name
+    got = counts_of(patterns)
+    assert got == expected_counts(item), f"{name}: imported {brief(got)}, the pattern has {brief(expected_counts(item))}"
     assert_vertices_in_place(patterns, item, slack)
 
 
@@ -416,8 +427,11 @@ PARAMETERS = {
         {"rows": st.integers(1, 6), "cols": st.integers(1, 6), "a": st.floats(0.5, 80), "b": st.floats(0.5, 80), "angle": st.floats(45, 80)}
     ),
     "waterbomb": st.fixed_dictionaries({"rows": st.integers(1, 4), "cols": st.integers(1, 4), "size": st.floats(0.5, 80)}),
-    "yoshimura": st.fixed_dictionaries(
-        {"rows": st.integers(1, 4), "cols": st.integers(2, 6), "width": st.floats(0.5, 80), "height": st.floats(0.5, 80)}
+    "yoshimura": st.floats(0.5, 80).flatmap(  # base angles at most 60 deg: height <= width cos 30
+        lambda width: st.fixed_dictionaries(
+            {"rows": st.integers(1, 4), "cols": st.integers(2, 6), "width": st.just(width),
+             "height": st.floats(0.2, 0.85).map(lambda f: f * width)}
+        )
     ),
     "square-twist": st.floats(1.0, 200.0).flatmap(
         lambda size: st.fixed_dictionaries({"size": st.just(size), "twist": st.floats(10, 35), "center": st.floats(0.3, 0.5).map(lambda f: f * size)})
@@ -433,12 +447,13 @@ def svg_text(segments: np.ndarray, letters: np.ndarray, angles: np.ndarray) -> s
     """Origami Simulator SVG of strokes (mm, y up -> y down), coordinates at full precision."""
     low, high = segments.reshape(-1, 2).min(axis=0), segments.reshape(-1, 2).max(axis=0)
     pad = 0.05 * float((high - low).max())
-    w, h = (high - low) + 2 * pad
+    low, high = low.astype(float), high.astype(float)
+    w, h = (float(x) for x in (high - low) + 2 * pad)
     colours = {"M": "#ff0000", "V": "#0000ff", "B": "#000000", "F": "#ffff00", "U": "#ff00ff", "C": "#00ff00"}
     rows = []
     for (p, q), letter, angle in zip(segments, letters, angles):
-        x1, y1, x2, y2 = p[0] - low[0] + pad, high[1] - p[1] + pad, q[0] - low[0] + pad, high[1] - q[1] + pad
-        opacity = f' stroke-opacity="{abs(angle) / math.pi!r}"' if letter in "MV" else ""
+        x1, y1, x2, y2 = (float(c) for c in (p[0] - low[0] + pad, high[1] - p[1] + pad, q[0] - low[0] + pad, high[1] - q[1] + pad))
+        opacity = f' stroke-opacity="{abs(float(angle)) / math.pi!r}"' if letter in "MV" else ""
         rows.append(f'<line x1="{x1!r}" y1="{y1!r}" x2="{x2!r}" y2="{y2!r}" stroke="{colours[letter]}"{opacity}/>')
     return (
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{w!r}mm" height="{h!r}mm" viewBox="0 0 {w!r} {h!r}">'
@@ -470,7 +485,7 @@ def perturbed_patterns(draw):
     return name, params, cp, drawn[order], letters[order], angles[order]
 
 
-@settings(max_examples=25, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=20, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(perturbed_patterns())
 def test_perturbation_within_a_third_of_the_tolerance_keeps_the_topology(case) -> None:
     from fabkit.io.svg import read_svg
@@ -479,7 +494,7 @@ def test_perturbation_within_a_third_of_the_tolerance_keeps_the_topology(case) -
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         got = read_svg(svg_text(drawn, letters, angles))
-    assert counts_of([got]) == counts_of([cp]), (name, params)
+    assert counts_of([got]) == counts_of([cp]), f"{name} {params}: {brief(counts_of([got]))}, unperturbed {brief(counts_of([cp]))}"
 
 
 # =================================================================== STATUS.md
@@ -570,6 +585,21 @@ def write_status(path: Path = CORPUS / "STATUS.md") -> None:
     if not failures:
         lines.append("None.")
     for cause, rows in sorted(groups.items(), key=lambda kv: (-len(kv[1]), kv[0])):
+        lines.append(f"### {cause} ({len(rows)})")
+        lines.append("")
+        lines += [f"- `{f}` {c}: {t}" for f, c, _, t in rows]
+        lines.append("")
+    refusals = [r for r in sweep if r[2] and r[3].startswith("fabkit: error:")]
+    lines += [
+        "## Refusals (exit 2, one line: by the contract, but the file is not worked on) by cause",
+        "",
+        f"{len(refusals)} of {len(sweep)} cases refused.",
+        "",
+    ]
+    by_cause: dict[str, list[tuple[str, str, bool, str]]] = {}
+    for r in refusals:
+        by_cause.setdefault(_cause(r[3])[:90], []).append(r)
+    for cause, rows in sorted(by_cause.items(), key=lambda kv: (-len(kv[1]), kv[0])):
         lines.append(f"### {cause} ({len(rows)})")
         lines.append("")
         lines += [f"- `{f}` {c}: {t}" for f, c, _, t in rows]

@@ -12,7 +12,7 @@ unperturbed pattern (vertices, edges, faces, assignments), its vertices in the d
 puts them), ``displacement_mm`` (the largest distance of any drawn point from its true place), and
 ``expect``:
 
-- ``"import"``: the perturbation is within the default drawing tolerance (1e-4 of the bounding-box
+- ``"import"``: the perturbation is within the default drawing tolerance (below; 1e-4 of the bounding-box
   diagonal); the import must give the unperturbed topology.
 - ``"import_or_refuse"``: the perturbation is beyond the default tolerance; the import must give the
   unperturbed topology or refuse in one line, never another topology. ``tolerance_mm`` is a drawing
@@ -43,6 +43,7 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 
 from fabkit.checks import kawasaki, maekawa
 from fabkit.model import CreasePattern
+from fabkit.planar import default_tolerance
 from fabkit.patterns import GENERATORS
 
 HERE = Path(__file__).resolve().parent
@@ -170,11 +171,12 @@ def shuffle(d: Drawing, rng: np.random.Generator) -> None:
 
 
 def split(d: Drawing, rng: np.random.Generator) -> None:
-    """Cut every segment into 2-4 collinear pieces at random interior parameters."""
+    """Cut every segment into 2-4 collinear pieces, each at least 15% of it."""
     segs, true, letters, opacity = [], [], [], []
     for s, t, letter, o in zip(d.segments, d.true, d.letters, d.opacity):
-        cuts = np.sort(rng.uniform(0.2, 0.8, int(rng.integers(1, 4))))
-        params = np.concatenate([[0.0], cuts, [1.0]])
+        pieces = int(rng.integers(2, 5))
+        share = 0.15 + (1 - 0.15 * pieces) * rng.dirichlet(np.ones(pieces))  # no piece under 15%
+        params = np.concatenate([[0.0], np.cumsum(share)[:-1], [1.0]])
         drawn = s[0] + params[:, None] * (s[1] - s[0])
         exact = t[0] + params[:, None] * (t[1] - t[0])
         for k in range(len(params) - 1):
@@ -336,7 +338,7 @@ def spread(d: Drawing) -> float:
 def entry(name: str, specs: list[tuple[str, dict]], cps: list[CreasePattern], placed: list[np.ndarray], d: Drawing, writer: str) -> dict:
     moved = float(np.linalg.norm(d.segments - d.true, axis=-1).max())
     apart = spread(d)
-    tol = 1e-4 * diagonal(d)
+    tol = default_tolerance(d.segments)  # what the reader will use on these strokes
     item = {
         "file": f"generated/{name}",
         "writer": writer,
