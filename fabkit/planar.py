@@ -875,3 +875,62 @@ def check_faces_against_arrangement(cp: "CreasePattern") -> None:
             "there",
             faces=(f,),
         )
+
+
+def check_faces_against_graph(cp: "CreasePattern", *, where: str | None = None) -> None:
+    """Raise unless the faces a file lists are the faces its edges bound.
+
+    For files that carry their own ``faces_vertices`` (FOLD): the listed faces
+    must be exactly the face cycles of the planar graph, each once (a face
+    listed twice, a face missing, or a cycle that is not a face is refused).
+    The cycles are traced by :func:`fabkit.model.faces_from_graph`.
+    """
+    from fabkit.model import faces_from_graph
+
+    if cp.num_faces == 0:
+        return
+    traced = faces_from_graph(cp.vertices_coords, cp.edges_vertices, cp.edges_assignment)
+    width = max(cp.faces_vertices.shape[1], traced.shape[1])
+    listed_rows, traced_rows = _canonical_cycles(cp.faces_vertices, width), _canonical_cycles(traced, width)
+    rows, label = np.unique(np.vstack([listed_rows, traced_rows]), axis=0, return_inverse=True)
+    label = label.ravel()
+    listed_label, traced_label = label[: len(listed_rows)], label[len(listed_rows) :]
+    counts = np.bincount(listed_label, minlength=len(rows))
+    twice = np.flatnonzero(counts[listed_label] > 1)
+    if len(twice):
+        dup = np.flatnonzero(listed_label == listed_label[twice[0]])
+        raise InvalidPattern(
+            f"faces {index_list(dup)} are one face listed twice ({len(twice) - len(dup) + 1} more such)",
+            faces=dup,
+            where=where,
+        )
+    extra = np.flatnonzero(~np.isin(listed_label, traced_label))
+    if len(extra):
+        raise InvalidPattern(
+            f"faces {index_list(extra)} are not faces of the sheet's edges (each must be a region the edges "
+            "bound, counter-clockwise)",
+            faces=extra,
+            where=where,
+        )
+    missing = np.flatnonzero(~np.isin(traced_label, listed_label))
+    if len(missing):
+        ring = traced[missing[0]]
+        ring = ring[ring >= 0]
+        x, y = cp.vertices_coords[ring].mean(axis=0)
+        raise InvalidPattern(
+            f"faces_vertices leaves out {len(missing)} face(s) the edges bound, e.g. the one of vertices "
+            f"{index_list(ring)} around ({x:g}, {y:g})",
+            vertices=ring,
+            where=where,
+        )
+
+
+def _canonical_cycles(faces: NDArray[np.int64], width: int) -> NDArray[np.int64]:
+    """Padded faces (F, K) rotated to start at their smallest vertex, padded to ``width`` with -1."""
+    valid = faces >= 0
+    sizes = valid.sum(axis=1)
+    start = np.argmin(np.where(valid, faces, np.iinfo(np.int64).max), axis=1)
+    cols = np.arange(faces.shape[1])[None, :]
+    rotated = np.take_along_axis(faces, (cols + start[:, None]) % np.maximum(sizes, 1)[:, None], axis=1)
+    rotated = np.where(cols < sizes[:, None], rotated, -1)
+    return np.pad(rotated, ((0, 0), (0, width - faces.shape[1])), constant_values=-1)
