@@ -879,13 +879,16 @@ def _snippet(d: str, pos: int) -> str:
 def path_parts(d: str) -> list[_Part]:
     """Geometry of SVG path data in its user units (see ``_Part``), in order.
 
-    Straight curves (control points on the chord, arcs of radius 0) are
-    lines; other ``C S Q T A`` segments are ``bezier`` and ``arc`` parts.
+    Arcs of radius 0 are lines; other ``C S Q T A`` segments are ``bezier``
+    and ``arc`` parts (a Bezier whose control points lie on its chord samples
+    to that one chord).
     """
     parts: list[_Part] = []
     run: list[tuple[tuple[float, float], tuple[float, float]]] = []  # straight segments not yet emitted
 
     def flush() -> None:
+        if not run:
+            return
         segments = np.array(run, dtype=np.float64).reshape(-1, 2, 2)
         segments = segments[np.any(segments[:, 0] != segments[:, 1], axis=1)]  # zero-length pieces go
         if len(segments):
@@ -933,8 +936,8 @@ def path_parts(d: str) -> list[_Part]:
                 controls, end = ([reflected, pts[0]] if upper == "S" else [reflected]), pts[-1]
             else:
                 controls, end = pts[:-1], pts[-1]
-            if _straight(current, controls, end):
-                run.append((current, end))
+            if current == end and all(c == end for c in controls):
+                pass  # a curve of zero length
             else:
                 flush()
                 parts.append(("bezier", np.array([current, *controls, end], dtype=np.float64)))
@@ -1083,21 +1086,6 @@ def _local_arcs(svg_arcs: list[NDArray[np.float64]], ellipses: list[NDArray[np.f
 
 def _command_text(letter: str, args: list[float]) -> str:
     return f"{letter} " + " ".join(f"{v:g}" for v in args)
-
-
-def _straight(p0: tuple[float, float], controls: list[tuple[float, float]], p1: tuple[float, float]) -> bool:
-    """Whether a Bezier curve traces exactly the chord p0-p1: every control
-    point on the chord (relative tolerance 1e-9), by convexity."""
-    a, b = np.asarray(p0), np.asarray(p1)
-    c = np.asarray(controls, dtype=np.float64).reshape(-1, 2)
-    chord = b - a
-    length = float(np.hypot(*chord))
-    eps = 1e-9 * max(length, float(np.abs(np.vstack([a, b, c])).max()), 1e-300)
-    if length <= eps:
-        return bool(np.all(np.hypot(*(c - a).T) <= eps))
-    t = (c - a) @ chord / length**2
-    off = np.abs((c - a) @ np.array([-chord[1], chord[0]])) / length
-    return bool(np.all(off <= eps) and np.all(t >= -eps / length) and np.all(t <= 1 + eps / length))
 
 
 # ---------------------------------------------------------------- transforms
