@@ -337,32 +337,77 @@ def fold_command(
     percent: float = typer.Option(100.0, "--percent", "-p", help="How far to fold, 0-100: the crease furthest along reaches P% of its target."),
     frames: int = typer.Option(1, "--frames", "-n", help="States to write along the motion (the last is the key frame)."),
     output: Path = typer.Option(..., "-o", "--output", help="Folded FOLD (.fold), or a mesh of the final state (.obj/.stl)."),
-    rigid_facets: bool = typer.Option(False, "--rigid-facets", help="Keep F (facet) edges flat."),
-    drive: Optional[str] = typer.Option(None, "--drive", help="Drive only these creases (edge indices, comma-separated)."),
+    rigid_facets: bool = typer.Option(False, "--rigid-facets", help="Keep F (facet) edges flat (compliant: give them the facet stiffness)."),
+    drive: Optional[str] = typer.Option(None, "--drive", help="Drive only these creases (edge indices, comma-separated; rigid model)."),
+    model: str = typer.Option("rigid", "--model", help="rigid (Tachi), compliant (bar and hinge: facets may stretch and bend a little) or auto (rigid when a rigid motion exists, else compliant)."),
+    material: str = typer.Option("paper", "--material", "-m", help="Compliant model's stiffness preset: paper, cardboard or plywood."),
+    steps: int = typer.Option(20, "--steps", help="Compliant model: load steps from flat to P% (frame percents are added)."),
+    report: Optional[Path] = typer.Option(None, "--report", help="JSON: model, per-face strain, per-crease angle error, energy and Newton iterations per load step."),
     tol: Optional[float] = _tol_option(),
 ) -> None:
-    """Fold a crease pattern by rigid origami simulation (Tachi).
+    """Fold a crease pattern: rigid origami simulation (Tachi) or a compliant bar-and-hinge model.
 
     \b
     Examples:
       fabkit fold miura.fold --percent 60 -o folded.fold
       fabkit fold cp.svg --percent 90 --frames 30 -o motion.fold
+      fabkit fold crane.svg --model auto --percent 90 -o crane.fold --report r.json
     """
     if not 0.0 < percent <= 100.0:
         raise InputError(f"--percent must be in (0, 100], got {percent:g}")
+    if model not in ("rigid", "compliant", "auto"):
+        raise InputError(f"must be rigid, compliant or auto, got {model!r}", where="--model")
+    if steps < 1:
+        raise InputError(f"must be at least 1, got {steps}", where="--steps")
     _checked_frames(frames)
     from fabkit import limits
+    from fabkit.errors import NotRigidlyFoldable
     from fabkit.io import read_crease_pattern, write
+    from fabkit.io.atomic import atomic_open, distinct_outputs
     from fabkit.rigid import fold
 
+    distinct_outputs({"-o": output, "--report": report})
     cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
     limits.FOLD_VERTICES.check(cp.num_vertices, where=str(source), what="vertex count for folding")
     _checked_frames(frames, cp.num_vertices)
     drive_edges = _parse_indices(drive, "--drive")
-    with _progress("folding", total=percent) as report:
-        motion = fold(cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=report)
+    used, why = model, ""
+    if model in ("rigid", "auto"):
+        try:
+            with _progress("folding", total=percent) as bar:
+                motion = fold(cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=bar)
+            used = "rigid"
+        except NotRigidlyFoldable as err:
+            if model == "rigid":
+                raise
+            used, why = "compliant", f" (no rigid motion: {err})"
+    if used == "compliant":
+        from fabkit.compliant import fold as fold_compliant
+        from fabkit.compliant import preset
+
+        with _progress("folding (compliant)", total=percent) as bar:
+            motion = fold_compliant(
+                cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=bar,
+                stiffness=preset(material), steps=steps,
+            )
     write(output, motion)
-    typer.echo(f"{source}: folded to {motion.percents[-1]:.4g}% in {len(motion)} frame(s) -> {output}")
+    if report is not None:
+        from fabkit.compliant import motion_report
+
+        with atomic_open(report, "w", encoding="utf-8") as handle:
+            json.dump(motion_report(motion), handle, indent=1)
+    extra = ""
+    if used == "compliant":
+        r = motion.report  # type: ignore[attr-defined]
+        flipped = r["flipped_creases"]
+        extra = (
+            f"; max strain {r['max_strain']:.3g}, max crease angle error {r['max_angle_error_deg']:.3g} deg"
+            + (f"; creases {', '.join(map(str, flipped[:8]))}{' ...' if len(flipped) > 8 else ''} flipped sign" if flipped else "")
+        )
+    typer.echo(
+        f"{source}: folded to {motion.percents[-1]:.4g}% in {len(motion)} frame(s), {used} model{why if model == 'auto' else ''}"
+        f"{extra} -> {output}"
+    )
 
 
 class _progress:

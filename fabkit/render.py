@@ -765,7 +765,8 @@ def _folded_scene(cp: CreasePattern, pt_per_unit: float, dpi: float) -> _FoldedS
 
 
 def _folded_collection(
-    scene: _FoldedScene, coords: NDArray, basis: tuple[NDArray, NDArray, NDArray]
+    scene: _FoldedScene, coords: NDArray, basis: tuple[NDArray, NDArray, NDArray],
+    base_rgb: NDArray | None = None,
 ) -> "PolyCollection":
     """Faces and edges of one pose as a single PolyCollection in painter's order.
 
@@ -776,6 +777,11 @@ def _folded_collection(
 
     xy, depth = project(coords, basis)
     colors = shade_faces(face_normals(coords, scene.faces_padded), basis)
+    if base_rgb is not None:  # e.g. strain colours, lit by the same light
+        normals = face_normals(coords, scene.faces_padded)
+        lambert = np.abs(normals @ light_direction(basis))[:, None]
+        shadow = np.asarray(SHADOW)
+        colors = np.clip(base_rgb * (shadow + (1.0 - shadow) * lambert), 0.0, 1.0)
     n_faces, k = scene.faces.shape
     face_depth = (depth[scene.faces] * scene.valid).sum(axis=1) / scene.valid.sum(axis=1)
     order = np.argsort(face_depth, kind="stable")
@@ -866,8 +872,12 @@ def render_folded(
     dpi: float = 150.0,
     width: float = 6.4,
     show_percent: bool = True,
+    strain: NDArray | None = None,
 ) -> Path:
     """Draw a folded state, shaded, to ``path`` (.png, or .svg for a vector figure).
+
+    Faces are coloured by strain, with a colour bar, when ``strain`` (F,) is given or
+    the state carries it (:func:`state_strain`: a compliant fold's key frame).
 
     Args:
         state: the pose; its faces are those of ``state.crease_pattern``.
@@ -893,10 +903,60 @@ def render_folded(
         fig, ax, scene, label = _folded_figure(
             state.crease_pattern, centre, extent, dpi, width, title, label_text is not None
         )
-        ax.add_collection(_folded_collection(scene, state.vertices_coords, basis))
+        strain = state_strain(state) if strain is None else np.asarray(strain, dtype=np.float64)
+        base_rgb = None
+        if strain is not None:
+            if strain.shape != (state.crease_pattern.num_faces,):
+                raise InputError(f"strain has {strain.size} values for {state.crease_pattern.num_faces} faces")
+            base_rgb = _strain_colour_bar(fig, strain)
+        ax.add_collection(_folded_collection(scene, state.vertices_coords, basis, base_rgb))
         if label is not None:
             label.set_text(label_text)
         return _save(fig, path, suffix, dpi)
+
+
+STRAIN_COLORMAP = "coolwarm"
+"""Blue (no strain) to red (the largest), as Origami Simulator shows strain."""
+
+
+def state_strain(state: FoldedState) -> NDArray[np.float64] | None:
+    """Per-face strain (F,) of a state that carries it, else None.
+
+    A :class:`fabkit.compliant.CompliantMotion`'s states do not carry it; a compliant
+    fold read back from FOLD keeps its key frame's ``fabkit:faces_strain`` in the
+    pattern's metadata, which belongs to the state of the key frame's percent.
+    """
+    meta = state.crease_pattern.metadata
+    values = meta.get("fabkit:faces_strain")
+    if not isinstance(values, (list, np.ndarray)):
+        return None
+    strain = np.asarray(values, dtype=np.float64)
+    if strain.shape != (state.crease_pattern.num_faces,) or not np.isfinite(strain).all():
+        return None
+    percent = meta.get("fabkit:percent")
+    if percent is not None and state.percent is not None and abs(float(percent) - state.percent) > 1e-9:
+        return None
+    return strain
+
+
+def _strain_colour_bar(fig: "Figure", strain: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Face colours (F, 3) for ``strain`` and a horizontal colour bar at the bottom left."""
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    top = float(strain.max(initial=0.0))
+    norm = Normalize(0.0, top if top > 0 else 1.0)
+    cmap = matplotlib.colormaps[STRAIN_COLORMAP]
+    from matplotlib.ticker import FormatStrFormatter
+
+    cax = fig.add_axes((0.04, 0.06, 0.3, 0.02))
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax, orientation="horizontal")
+    cax.set_title(f"strain (mean |bar strain| of a face), max {top:.3g}", fontsize=7, loc="left")
+    bar.set_ticks([0.0, norm.vmax / 2, norm.vmax])
+    bar.ax.xaxis.set_major_formatter(FormatStrFormatter("%.2g"))
+    bar.ax.tick_params(labelsize=6)
+    return np.asarray(cmap(norm(strain)))[:, :3]
 
 
 def render_motion_gif(

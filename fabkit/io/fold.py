@@ -807,6 +807,7 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
     key["edges_foldAngle"] = _degrees(final.edges_foldAngle)
     if final.percent is not None and math.isfinite(final.percent):
         key["fabkit:percent"] = float(final.percent)
+    key.update(_strain_keys(motion, len(motion) - 1, key))
     data.update(key)
     flat = {
         "frame_classes": ["creasePattern"],
@@ -830,9 +831,29 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
         }
         if s.percent is not None and math.isfinite(s.percent):
             frame["fabkit:percent"] = float(s.percent)
+        frame.update(_strain_keys(motion, i))
         frames.append(frame)
     data["file_frames"] = frames
     return _clean(data)
+
+
+STRAIN_KEY = "fabkit:faces_strain"
+ANGLE_ERROR_KEY = "fabkit:edges_angleError"
+"""Per-state keys of a compliant fold (:class:`fabkit.compliant.CompliantMotion`): mean absolute
+bar strain of each face, and each edge's fold angle minus its spring's rest angle (degrees)."""
+
+
+def _strain_keys(motion: Motion, i: int, key: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The strain keys of state ``i`` of a motion that carries them; else none, and
+    stale ones (read into the pattern's metadata) dropped from the key frame ``key``."""
+    strain = getattr(motion, "faces_strain", None)
+    error = getattr(motion, "edges_angleError", None)
+    if strain is None or error is None:
+        if key is not None:
+            key.pop(STRAIN_KEY, None)
+            key.pop(ANGLE_ERROR_KEY, None)
+        return {}
+    return {STRAIN_KEY: np.asarray(strain[i]), ANGLE_ERROR_KEY: _degrees(error[i])}
 
 
 def _folded_frame(cp: CreasePattern) -> dict[str, Any]:
