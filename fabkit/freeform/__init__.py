@@ -15,7 +15,9 @@ and rigid-foldable; repair drawings that are almost, but not exactly, foldable.
 
 from fabkit.freeform.constraints import Options, System, make_options
 from fabkit.freeform.mesh import FreeformMesh, build_mesh
-from fabkit.freeform.repair import Repair, align, develop, repair, start_state
+from fabkit.freeform.design import Design, design, parse_drag
+from fabkit.freeform.repair import Repair, align, develop, exact_start, repair, start_state
+from fabkit.freeform.targets import KINDS, Surface, parse_surface, surface_driver, surface_energy
 from fabkit.freeform.solve import (
     NotConverged,
     StepLog,
@@ -48,4 +50,13 @@ __all__ = [
     "develop",
     "align",
     "start_state",
+    "exact_start",
+    "Design",
+    "design",
+    "parse_drag",
+    "KINDS",
+    "Surface",
+    "parse_surface",
+    "surface_driver",
+    "surface_energy",
 ]

@@ -242,7 +242,6 @@ class System:
                 rows = np.arange(len(det))
                 trip.append(_coo_block(row0, rows, m.hinge_quads, g / m.hinge_scale[:, None, None]))
             row0 += len(det)
-        eye = np.broadcast_to(np.eye(3), (0, 3, 3))
         if len(o.pins):
             res.append((X[o.pins] - o.pin_positions).ravel())
             if jacobian:
@@ -292,7 +291,6 @@ class System:
                 u = d / ln[:, None]
                 trip.append(_coo_block(row0, np.arange(len(ln)), ev, np.stack([-u, u], axis=1)))
             row0 += len(ln)
-        del eye
         r = np.concatenate(res) if res else np.zeros(0)
         if not jacobian:
             return r, None

@@ -29,6 +29,9 @@ from fabkit.rigid.solve import GramSolver
 Driver = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 """``driver(X) -> dX0``: positions (N_v, 3) to the displacement (N_v, 3) it asks for."""
 
+MAX_GN_MOVE = 0.05
+"""Largest vertex move of one Gauss-Newton step of :func:`closest_isometric`, a share of the size."""
+
 TOL = 1e-12
 """Max-norm of the residual a step must reach (radians; sines; lengths / sheet size)."""
 
@@ -298,8 +301,11 @@ def closest_isometric(
         rhs = np.concatenate([-(L.T @ (ln - lengths)) - mu * (x - anchor), -r])
         sol = spla.splu(K).solve(rhs)
         dx = sol[:n]
+        longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
+        if longest > MAX_GN_MOVE * size:  # far from the manifold: a shorter, safer step
+            dx *= MAX_GN_MOVE * size / longest
         x = x + dx
-        if np.abs(dx).max() < 1e-12 * size and _error(system, r) < 1e-9:
+        if longest < 1e-10 * size and _error(system, r) < 1e-9:
             break
     x, _, _ = project(system, x, tol)
     return x, it
