@@ -79,11 +79,19 @@ def _fmt(value: float) -> str:
 
 MB = 1 << 20
 
-FILE_BYTES = Limit("file size (bytes)", "FABKIT_MAX_FILE_BYTES", 256 * MB)
-"""Any input file (FOLD, SVG, ORIPA, fold map, materials): stat first, then read at most this + 1 bytes."""
+FILE_BYTES = Limit("file size (bytes)", "FABKIT_MAX_FILE_BYTES", 64 * MB)
+"""Any input file (FOLD, SVG, ORIPA, fold map, materials): stat first, then read at most this + 1 bytes.
+
+64 MB holds a 250,000-vertex soft-folded FOLD file; parsing that much JSON takes a few
+seconds and a few hundred MB (measured: 80 MB of coordinates, 4.8 s of CPU in ``json.loads``).
+"""
 
 JSON_DEPTH = Limit("JSON nesting depth", "FABKIT_MAX_JSON_DEPTH", 64)
 """Arrays and objects inside each other (FOLD needs 4; faceOrders, metadata a few more)."""
+
+JSON_CONTAINERS = Limit("JSON arrays and objects", "FABKIT_MAX_JSON_CONTAINERS", 5_000_000)
+"""Arrays and objects in one JSON file, counted before parsing: each costs Python 60-100 bytes
+(a vertex row is one; 5 million is about 0.5 GB once parsed)."""
 
 SVG_DEPTH = Limit("SVG element depth", "FABKIT_MAX_SVG_DEPTH", 128)
 """Nested groups, ``<svg>`` and ``<use>`` references, counted along one path from the root."""
@@ -121,6 +129,7 @@ COORDINATE = Limit("coordinate magnitude", "FABKIT_MAX_COORDINATE", 1e9)
 ALL: tuple[Limit, ...] = (
     FILE_BYTES,
     JSON_DEPTH,
+    JSON_CONTAINERS,
     SVG_DEPTH,
     SVG_ELEMENTS,
     SEGMENTS,

@@ -1,8 +1,10 @@
 """Reading JSON files with errors that say where: missing file, bad encoding, bad syntax, limits.
 
 Only regular files are read, with a size cap (:func:`fabkit.io.validate.read_regular_bytes`);
-the nesting depth is measured before parsing (:data:`fabkit.limits.JSON_DEPTH`), so deep
-nesting is refused in one line instead of a RecursionError; ``NaN`` and ``Infinity``
+the nesting depth and the number of arrays and objects are measured before parsing
+(:data:`fabkit.limits.JSON_DEPTH`, :data:`fabkit.limits.JSON_CONTAINERS`), so deep nesting is
+refused in one line instead of a RecursionError, and a file of millions of tiny lists before
+it takes gigabytes; ``NaN`` and ``Infinity``
 (which Python's parser would accept) are refused as not JSON.
 """
 
@@ -15,7 +17,7 @@ from typing import Any, Union
 
 from fabkit import limits
 from fabkit.errors import FileFormatError
-from fabkit.io.validate import json_depth, read_regular_bytes
+from fabkit.io.validate import json_shape, read_regular_bytes
 
 PathLike = Union[str, os.PathLike]
 
@@ -43,8 +45,9 @@ def read_json(path: PathLike) -> Any:
 
 def parse_json(text: str, *, where: str | None = None, raw: bytes | None = None) -> Any:
     """Parse JSON text with the depth limit and without NaN/Infinity (see :func:`read_json`)."""
-    depth = json_depth(raw if raw is not None else text.encode("utf-8", "surrogatepass"))
+    depth, containers = json_shape(raw if raw is not None else text.encode("utf-8", "surrogatepass"))
     limits.JSON_DEPTH.check(depth, where=where)
+    limits.JSON_CONTAINERS.check(containers, where=where)
     try:
         return json.loads(text, parse_constant=_no_constants)
     except json.JSONDecodeError as err:

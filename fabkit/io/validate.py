@@ -111,18 +111,24 @@ _STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
 _NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
 
 
-def json_depth(data: bytes) -> int:
-    """The deepest nesting of arrays and objects in JSON text (strings skipped), without parsing it.
+def json_shape(data: bytes) -> tuple[int, int]:
+    """(deepest nesting, number of arrays and objects) of JSON text, strings skipped, without parsing it.
 
     Linear time, memory about the size of the text; brackets that do not
     balance are left for the parser to report.
     """
     brackets = _STRING.sub(b'""', data).translate(None, _NOT_BRACKETS)
     if not brackets:
-        return 0
+        return 0, 0
     codes = np.frombuffer(brackets, dtype=np.uint8)
-    steps = np.where((codes == ord("[")) | (codes == ord("{")), 1, -1).astype(np.int32)
-    return int(np.cumsum(steps).max())
+    opens = (codes == ord("[")) | (codes == ord("{"))
+    steps = np.where(opens, 1, -1).astype(np.int32)
+    return int(np.cumsum(steps).max()), int(opens.sum())
+
+
+def json_depth(data: bytes) -> int:
+    """The deepest nesting of arrays and objects in JSON text (see :func:`json_shape`)."""
+    return json_shape(data)[0]
 
 
 # ----------------------------------------------------------------- numbers
@@ -278,7 +284,7 @@ def check_finite(arr: NDArray, key: str, *, where: str | None = None, bound: flo
     """
     limit = limits.COORDINATE.value if bound is None else bound
     with np.errstate(invalid="ignore", over="ignore"):
-        bad = ~np.isnan(arr) & ~(np.abs(arr) <= limit)
+        bad = ~np.isnan(arr) & ~(np.isfinite(arr) & (np.abs(arr) <= limit))
     if bad.any():
         where_bad = np.argwhere(bad)[0]
         index = "".join(f"[{int(i)}]" for i in where_bad)
