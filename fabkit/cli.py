@@ -607,6 +607,79 @@ def demo(
         typer.echo(line)
 
 
+# ---------------------------------------------------------------- freeform
+@app.command("freeform")
+def freeform_command(
+    source: Path = typer.Argument(..., metavar="IN", help=INPUT_HELP),
+    output: Path = typer.Option(..., "-o", "--output", help="FOLD file (.fold): the designed folded state and its developed creasePattern frame."),
+    target: Optional[str] = typer.Option(None, "--target", help="Attract every vertex to sphere:R, cylinder:R (axis along y), hypar:k (1/length) or hyperboloid:a,c (axis along y), placed at the folded sheet's centroid (tops touching it)."),
+    drag: Optional[list[str]] = typer.Option(None, "--drag", help="V:x,y,z: pull vertex V toward the point (the folded start's frame, base face in place as in `fabkit fold`); repeatable."),
+    fix: bool = typer.Option(False, "--fix", help="Repair a drawing that is almost foldable (rounded or jittered coordinates): the nearest exactly flat- and rigid-foldable pattern."),
+    steps: int = typer.Option(20, "--steps", help="Constrained design steps toward --target / --drag."),
+    percent: float = typer.Option(20.0, "--percent", help="How far the sheet is folded before the constraints are imposed, 0-100."),
+    tol: Optional[float] = _tol_option(),
+) -> None:
+    """Freeform origami (Tachi): design a folded form that stays developable, flat- and rigid-foldable.
+
+    Every step keeps developability (2 pi - sum of angles), flat-foldability (Kawasaki's
+    alternating sum) and planar quads to 1e-12. One summary line: residuals, the
+    largest vertex move of the developed pattern, RMS distance to the target.
+
+    \b
+    Examples:
+      fabkit freeform drawing.fold --fix -o repaired.fold
+      fabkit freeform miura.fold --target sphere:300 --steps 30 -o dome.fold
+      fabkit freeform miura.fold --drag 12:40,30,25 -o dragged.fold
+    """
+    import math
+
+    import numpy as np
+
+    from fabkit.io import read_crease_pattern, write
+
+    if Path(output).suffix.lower() != ".fold":
+        raise InputError(f"writes a FOLD file (.fold), got {str(output)!r}", where="-o")
+    if not (math.isfinite(percent) and 0.0 < percent < 100.0):
+        raise InputError(f"must be in (0, 100), got {percent:g}", where="--percent")
+    if not 0 <= steps <= 10_000:
+        raise InputError(f"must be in [0, 10000], got {steps}", where="--steps")
+    if not (fix or target or drag):
+        raise InputError("nothing to do: give --fix, --target SURFACE or --drag V:x,y,z")
+    from fabkit import freeform
+
+    cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
+    drags = [freeform.parse_drag(t, cp.num_vertices) for t in (drag or [])]
+    if target is not None:
+        freeform.parse_surface(target, [0.0, 0.0, 0.0])  # refuse a bad surface before any work
+    where = str(source)
+    if target is None and not drags:
+        result = freeform.repair(cp, percent=percent, where=where)
+        state, moves, residuals, distance = result.state, result.moves, result.residuals, None
+        worst = max(residuals.values())
+    else:
+        with _progress("freeform", total=max(steps, 1)) as report:
+            result = freeform.design(
+                cp, target=target, drags=drags, steps=steps, percent=percent,
+                progress=lambda k, X: report(k), where=where,
+            )
+        state, moves, residuals, distance = result.state, result.moves, result.residuals, result.rms_distance
+        worst = result.worst_step_residual
+    write(output, state)
+    unit = cp.frame_unit
+    parts = [
+        f"max |G| {residuals.get('developability', 0.0):.2g} rad",
+        f"|F| {residuals.get('flat_foldability', 0.0):.2g} rad",
+        f"planarity {residuals.get('planarity', 0.0):.2g}",
+        f"worst step {worst:.2g}",
+        f"largest move {float(moves.max(initial=0.0)):.4g} {unit} (vertex {int(np.argmax(moves)) if len(moves) else 0})",
+    ]
+    if distance is not None:
+        parts.append(f"RMS distance to {target} {distance:.4g} {unit}")
+    if target is not None or drags:
+        parts.append(f"{len(result.log.residuals)} steps" + (f" ({result.log.stopped})" if result.log.stopped else ""))
+    typer.echo(f"{source}: {'repaired' if fix and not (target or drags) else 'designed'}: " + ", ".join(parts) + f" -> {output}")
+
+
 # -------------------------------------------------------------------- main
 def main(argv: Optional[list[str]] = None) -> None:
     """Entry point: run one command; exit with its status.

@@ -20,7 +20,7 @@ from fabkit.errors import InputError, InvalidPattern
 from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import build_mesh, refuse_odd_vertices
 from fabkit.freeform.repair import START_PERCENT, develop, exact_start
-from fabkit.freeform.solve import TOL, NotConverged, StepLog, drag_driver, run, sum_drivers
+from fabkit.freeform.solve import TOL, StepLog, drag_driver, run, sum_drivers
 from fabkit.freeform.targets import Surface, parse_surface, surface_driver, surface_energy
 from fabkit.model import CreasePattern, FoldedState, fold_percent
 
@@ -131,11 +131,8 @@ def design(
     log = StepLog()
     if drivers and steps:
         energy = surface_energy(surface, attract) if surface is not None else None
-        try:
-            X, log = run(system, X, sum_drivers(*drivers), steps=steps, max_move=max_move, tol=tol,
-                         energy=energy, progress=progress)
-        except NotConverged as err:
-            raise InvalidPattern(f"the design stopped: {err}", where=where) from None
+        X, log = run(system, X, sum_drivers(*drivers), steps=steps, max_move=max_move, tol=tol,
+                     energy=energy, progress=progress)
         worst = max([worst, *log.residuals])
     developed, state = develop(mesh, X, where=where)
     state = FoldedState(developed, state.vertices_coords, state.edges_foldAngle,

@@ -32,6 +32,12 @@ Driver = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 MAX_GN_MOVE = 0.05
 """Largest vertex move of one Gauss-Newton step of :func:`closest_isometric`, a share of the size."""
 
+MAX_ANGLE_STEP = 0.25
+"""Largest change of any fold angle in one accepted step, radians (larger: halved)."""
+
+STALL = 4
+"""Newton iterations without a 10% gain after which :func:`project` gives up."""
+
 TOL = 1e-12
 """Max-norm of the residual a step must reach (radians; sines; lengths / sheet size)."""
 
@@ -41,7 +47,7 @@ class NotConverged(FabkitError):
 
 
 def project(
-    system: System, x: NDArray, tol: float = TOL, max_iter: int = 40
+    system: System, x: NDArray, tol: float = TOL, max_iter: int = 60
 ) -> tuple[NDArray[np.float64], int, float]:
     """Newton with minimum-norm steps from ``x`` (3 N_v,) to ``r(x) = 0``.
 
@@ -50,7 +56,7 @@ def project(
     Pin, glue and length rows are lengths: they are scaled by the sheet's size.
     """
     x = np.array(x, dtype=np.float64).ravel()
-    prev = np.inf
+    best = np.inf
     stall = 0
     for it in range(max_iter + 1):
         r, J = system.evaluate(x, True)
@@ -59,10 +65,12 @@ def project(
             return x, it, err
         if not np.isfinite(err) or it == max_iter:
             break
-        stall = stall + 1 if err > 0.5 * prev else 0
-        if it >= 4 and stall >= 3:
+        # the regularised solve converges linearly in directions with sigma^2 near eps:
+        # only a residual that stops shrinking for STALL iterations is a failure
+        stall = stall + 1 if err > 0.9 * best else 0
+        if stall >= STALL:
             break
-        prev = min(prev, err)
+        best = min(best, err)
         x = x - GramSolver(J).min_norm(r)
     raise NotConverged(f"the constraints did not converge (residual {err:.3g} after {it} Newton iterations)")
 
@@ -91,6 +99,26 @@ def tangent(system: System, x: NDArray, dx0: NDArray) -> NDArray[np.float64]:
     return dx0 - solver.min_norm(r + J @ dx0)
 
 
+def _angle_jump(system: System, x: NDArray, y: NDArray) -> float:
+    """Largest change of a fold angle from ``x`` to ``y`` (3 N_v,), radians; a facet hinge
+    that is not near 0 (planarity's triple product also vanishes at +-180 deg) counts
+    as a jump of pi."""
+    from fabkit.freeform.constraints import fold_angles
+
+    mesh = system.mesh
+    X, Y = np.asarray(x).reshape(-1, 3), np.asarray(y).reshape(-1, 3)
+    jump = 0.0
+    if len(mesh.crease_quads):
+        a0, _ = fold_angles(X, mesh.crease_quads)
+        a1, _ = fold_angles(Y, mesh.crease_quads)
+        jump = float(np.abs(np.angle(np.exp(1j * (a1 - a0)))).max())
+    if system.planar and len(mesh.hinge_quads):
+        h, _ = fold_angles(Y, mesh.hinge_quads)
+        if (np.abs(h) > 0.5 * np.pi).any():
+            jump = np.pi
+    return jump
+
+
 @dataclass
 class StepLog:
     """What a run of :func:`run` did: per accepted step the largest residual, the
@@ -101,6 +129,8 @@ class StepLog:
     energies: list[float] = field(default_factory=list)
     rejected: int = 0
     newton_iterations: int = 0
+    stopped: str = ""
+    """Why the run ended before its last step ("" if it did not): no step held the constraints."""
 
 
 def step(
@@ -121,9 +151,13 @@ def step(
             trial = x + tangent(system, x, share * dx0)
             out, it, _ = project(system, trial, tol)
             moved = float(np.linalg.norm((out - x).reshape(-1, 3), axis=1).max(initial=0.0))
-            if moved <= 4.0 * np.sqrt(3) * share * asked + 1e-9 * system.mesh.size:
+            jump = _angle_jump(system, x, out)
+            if moved > 4.0 * np.sqrt(3) * share * asked + 1e-9 * system.mesh.size:
+                last = NotConverged(f"the corrector moved a vertex by {moved:.3g} for a step of {share * asked:.3g}")
+            elif jump > MAX_ANGLE_STEP:
+                last = NotConverged(f"a fold angle jumped by {np.degrees(jump):.3g} deg in one step")
+            else:
                 return out, share, it
-            last = NotConverged(f"the corrector moved a vertex by {moved:.3g} for a step of {share * asked:.3g}")
         except NotConverged as err:
             last = err
         share *= 0.5
@@ -147,7 +181,8 @@ def run(
     Each step asks for ``driver(X)``, capped so that no vertex moves more than
     ``max_move`` times the sheet's size, and keeps the constraints to ``tol``.
     Stops early when the projected drive is below ``stop`` times the size (a
-    driver at rest). ``progress(k, X)`` after every accepted step.
+    driver at rest), or when no step holds (``log.stopped`` says why; the state is
+    the last accepted one). ``progress(k, X)`` after every accepted step.
     Returns the final positions (N_v, 3) and a :class:`StepLog`.
     """
     size = system.mesh.size
@@ -164,7 +199,11 @@ def run(
         free = tangent(system, x_flat, dx0.ravel()) if moving > 0 else np.zeros_like(x_flat)
         if np.linalg.norm(free.reshape(-1, 3), axis=1).max(initial=0.0) < stop * size:
             break
-        new, share, it = step(system, x_flat, dx0, tol=tol)
+        try:
+            new, share, it = step(system, x_flat, dx0, tol=tol)
+        except NotConverged as err:  # a singular configuration ahead: keep the last good state
+            log.stopped = f"stopped after {k} of {steps} steps: {err}"
+            break
         log.rejected += int(round(-np.log2(share)))
         log.newton_iterations += it
         log.moves.append(float(np.linalg.norm((new - x_flat).reshape(-1, 3), axis=1).max()))
