@@ -170,8 +170,15 @@ def planarize_strokes(
     fold_angles: ArrayLike | None = None,
     *,
     tolerance: float | None = None,
+    curved: ArrayLike | None = None,
 ) -> Planarized:
-    """:func:`planarize`, keeping the stroke each edge came from and the tolerance."""
+    """:func:`planarize`, keeping the stroke each edge came from and the tolerance.
+
+    ``curved`` (S,) bool marks chords of sampled curves: a curve that leaves
+    a line tangentially from their shared end stays within the tolerance of
+    the line for a while, and is not cut into it there (they touch, they do
+    not overlap).
+    """
     segs, assign, angles = _validated(segments, assignments, fold_angles)
     if len(segs) == 0:
         v, e, a, f = _empty()
@@ -180,6 +187,7 @@ def planarize_strokes(
     if not (np.isfinite(tol) and tol > 0):
         raise InputError(f"planarize tolerance must be a positive number, got {tolerance!r}")
 
+    chord_of_stroke = np.zeros(len(segs), dtype=bool) if curved is None else np.asarray(curved, bool).reshape(-1)
     vertices, point_vertex = snap_points(segs.reshape(-1, 2), tol)
     edges = point_vertex.reshape(-1, 2)
     origin = np.arange(len(segs))
@@ -188,7 +196,7 @@ def planarize_strokes(
         rank[assign == letter] = value
     edges, origin = _merge_duplicates(vertices, edges, origin, assign, angles, rank, tol)
     for _ in range(_MAX_PASSES):
-        vertices, edges, origin, changed = _split_pass(vertices, edges, origin, tol)
+        vertices, edges, origin, changed = _split_pass(vertices, edges, origin, tol, chord_of_stroke)
         edges, origin = _merge_duplicates(vertices, edges, origin, assign, angles, rank, tol)
         if not changed:
             break
@@ -333,7 +341,11 @@ def _check_candidates(total: int) -> None:
 
 
 def _split_pass(
-    vertices: NDArray[np.float64], edges: NDArray[np.int64], origin: NDArray[np.int64], tol: float
+    vertices: NDArray[np.float64],
+    edges: NDArray[np.int64],
+    origin: NDArray[np.int64],
+    tol: float,
+    chord_of_stroke: NDArray[np.bool_],
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], bool]:
     """Cut every edge at the vertices near it and at its crossings with others.
 
@@ -357,7 +369,7 @@ def _split_pass(
         if keep.any():
             candidates.append((query[keep], other[keep]))
     for query, other in candidates:
-        found.append(_pair_events(vertices, edges, lines, query, other, tol))
+        found.append(_pair_events(vertices, edges, lines, query, other, tol, chord_of_stroke[origin]))
     events = _Events.concatenate(found)
     if events.empty:
         return vertices, edges, origin, False
@@ -411,6 +423,7 @@ def _pair_events(
     i: NDArray[np.int64],
     j: NDArray[np.int64],
     tol: float,
+    chord: NDArray[np.bool_],
 ) -> _Events:
     """Events of the candidate edge pairs ``(i[k], j[k])`` (N,).
 
@@ -428,14 +441,25 @@ def _pair_events(
     vid = np.concatenate([edges[j, 0], edges[j, 1], edges[i, 0], edges[i, 1]])
     t, near, inside = _vertex_on_edge(vertices[vid], start[seg], end[seg], tol)
     near &= (vid != edges[seg, 0]) & (vid != edges[seg, 1])
-    cut = near & inside
+    shared = (edges[i][:, :, None] == edges[j][:, None, :]).any(axis=(1, 2))
+    # a curve leaving a line from a common end: its vertex, joined by a chord to an end of the
+    # edge, is not cut into the edge
+    n_v = len(vertices)
+    chord_keys = np.sort(np.minimum(*edges[chord].T) * n_v + np.maximum(*edges[chord].T))
+    tangent = np.zeros(len(vid), dtype=bool)
+    if len(chord_keys):
+        for side in (0, 1):
+            other = edges[seg, side]
+            key = np.minimum(vid, other) * n_v + np.maximum(vid, other)
+            spot = np.minimum(np.searchsorted(chord_keys, key), len(chord_keys) - 1)
+            tangent |= chord_keys[spot] == key
+    cut = near & inside & ~tangent
     at_end = np.flatnonzero(near & ~inside)
     merges = [np.column_stack([vid[at_end], edges[seg[at_end], (t[at_end] >= 0.5).astype(np.int64)]])]
 
     ta, tb, proper = _proper_crossings(start[i], end[i], start[j], end[j], tol)
     xy = start[i[proper]] + ta[proper, None] * (end[i[proper]] - start[i[proper]])
 
-    shared = (edges[i][:, :, None] == edges[j][:, None, :]).any(axis=(1, 2))
     quiet = np.flatnonzero(~near.reshape(4, n).any(axis=0) & ~proper & ~shared)
     if len(quiet):
         combos = np.arange(4)[:, None] * n + quiet[None, :]  # (4, m) test indices
@@ -640,15 +664,18 @@ def crease_pattern_from_strokes(
 
     try:
         segs, assign, angles = _validated(segments, assignments, fold_angles)
-        graph = planarize_strokes(segs, assign, angles, tolerance=tolerance)
+        graph = planarize_strokes(segs, assign, angles, tolerance=tolerance, curved=curved)
         if len(graph.edges) == 0:
             raise InvalidPattern("every stroke has zero length")
         before = graph.stroke_of_edge
         graph, dropped_facets = _drop_loose_facet_lines(graph)
         facet_strokes = np.setdiff1d(before, graph.stroke_of_edge)
+        chords = None if curved is None else np.asarray(curved, dtype=bool).reshape(-1)
+        graph, inline = _join_inline_pieces(graph, chords)
         _refuse_loose_ends(graph)
-        _refuse_near_misses(graph)
+        _refuse_near_misses(graph, None if curved is None else np.asarray(curved, dtype=bool).reshape(-1))
         report = _snap_report(np.delete(segs, facet_strokes, axis=0), graph, dropped_facets)
+        report["inline_points"] = inline
         cp = CreasePattern(
             graph.vertices, graph.edges, graph.assignments, graph.fold_angles,
             frame_unit=frame_unit, metadata={"fabkit:import": report},
@@ -737,40 +764,112 @@ def _drop_loose_facet_lines(graph: Planarized) -> tuple[Planarized, int]:
         )
 
 
+def _join_inline_pieces(graph: Planarized, curved: NDArray[np.bool_] | None) -> tuple[Planarized, int]:
+    """Remove the points where a straight line was drawn in pieces.
+
+    A vertex with exactly two edges, of one assignment and fold angle, neither
+    a chord of a curve, lying within the tolerance of the segment joining its
+    two neighbours, is not a vertex of the pattern: its two edges become one.
+    Chains of such points go in rounds (never two neighbours in one round).
+    Returns the graph and how many points were removed.
+    """
+    removed = 0
+    chord_of_stroke = np.zeros(0, dtype=bool) if curved is None else curved
+    while True:
+        v, e, n_v = graph.vertices, graph.edges, len(graph.vertices)
+        degree = _degrees(graph)
+        chord = chord_of_stroke[graph.stroke_of_edge] if len(chord_of_stroke) else np.zeros(len(e), dtype=bool)
+        # the two edges of each degree-2 vertex
+        ends = np.concatenate([e[:, 0], e[:, 1]])
+        order = np.argsort(ends, kind="stable")
+        edge_at = np.concatenate([np.arange(len(e)), np.arange(len(e))])[order]
+        start = np.r_[0, np.cumsum(degree)[:-1]]
+        middle = np.flatnonzero(degree == 2)
+        a, b = edge_at[start[middle]], edge_at[start[middle] + 1]
+        other = lambda edge, vid: np.where(e[edge, 0] == vid, e[edge, 1], e[edge, 0])  # noqa: E731
+        p, q = other(a, middle), other(b, middle)
+        same = (
+            (graph.assignments[a] == graph.assignments[b])
+            & (np.abs(graph.fold_angles[a] - graph.fold_angles[b]) <= ANGLE_AGREEMENT)
+            & ~chord[a] & ~chord[b] & (p != q)
+        )
+        d = v[q] - v[p]
+        length2 = np.einsum("ij,ij->i", d, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.einsum("ij,ij->i", v[middle] - v[p], d) / length2
+        off = np.abs(d[:, 0] * (v[middle, 1] - v[p, 1]) - d[:, 1] * (v[middle, 0] - v[p, 0])) / np.sqrt(length2)
+        candidate = same & (t > 0) & (t < 1) & (off <= graph.tolerance)
+        if not candidate.any():
+            return graph, removed
+        # an independent set: no candidate beside a candidate of smaller index
+        is_candidate = np.zeros(n_v, dtype=bool)
+        is_candidate[middle[candidate]] = True
+        rank = np.where(is_candidate, np.arange(n_v), n_v)
+        go = candidate & ~((rank[p] < middle) | (rank[q] < middle))
+        gone_v, keep_edge, drop_edge = middle[go], a[go], b[go]
+        new_edges = e.copy()
+        new_edges[keep_edge] = np.column_stack([p[go], q[go]])
+        alive = np.ones(len(e), dtype=bool)
+        alive[drop_edge] = False
+        used = np.ones(n_v, dtype=bool)
+        used[gone_v] = False
+        renumber = np.cumsum(used) - 1
+        graph = Planarized(
+            v[used], renumber[new_edges[alive]], graph.assignments[alive], graph.fold_angles[alive],
+            graph.stroke_of_edge[alive], graph.tolerance,
+        )
+        removed += len(gone_v)
+
+
 def _nearest_features(
     graph: Planarized, vertex_ids: NDArray[np.int64], radius: float
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_]]:
-    """For each vertex, the nearest vertex or edge not incident to it within ``radius``.
+    """For each vertex, the nearest vertex or edge within ``radius`` that it is not joined to.
 
-    Returns the distance (inf where none), the feature's index and whether it
-    is an edge (else a vertex), each (N,).
+    Not joined: a vertex other than itself and its neighbours; an edge with
+    neither end at the vertex or at one of its neighbours (a short edge, a thin
+    triangle's apex beside its base, a curve tangent to a line it starts on are
+    drawn that way on purpose). Returns the distance (inf where none), the
+    feature's index and whether it is an edge (else a vertex), each (N,).
     """
     v, e = graph.vertices, graph.edges
-    n = len(vertex_ids)
+    n, n_v = len(vertex_ids), len(v)
     best = np.full(n, np.inf)
     index = np.full(n, -1, dtype=np.int64)
     is_edge = np.zeros(n, dtype=bool)
     if n == 0:
         return best, index, is_edge
-    neighbours = cKDTree(v).query_ball_point(v[vertex_ids], radius)
-    for k, (vid, near) in enumerate(zip(vertex_ids, neighbours)):
-        others = [j for j in near if j != vid]
-        if others:
-            d = np.linalg.norm(v[others] - v[vid], axis=1)
-            best[k], index[k] = float(d.min()), int(others[int(np.argmin(d))])
+    joined = np.union1d(
+        np.minimum(e[:, 0], e[:, 1]) * n_v + np.maximum(e[:, 0], e[:, 1]), np.arange(n_v) * (n_v + 1)
+    )
+
+    def apart(a: NDArray[np.int64], b: NDArray[np.int64]) -> NDArray[np.bool_]:
+        return ~np.isin(np.minimum(a, b) * n_v + np.maximum(a, b), joined)
+
+    def keep_nearest(k: NDArray[np.int64], dist: NDArray, feature: NDArray, edge: bool) -> None:
+        order = np.lexsort((dist, k))
+        first = order[np.r_[True, k[order][1:] != k[order][:-1]]] if len(order) else order
+        better = dist[first] < best[k[first]]
+        chosen = first[better]
+        best[k[chosen]], index[k[chosen]], is_edge[k[chosen]] = dist[chosen], feature[chosen], edge
+
+    pairs = cKDTree(v[vertex_ids]).sparse_distance_matrix(cKDTree(v), radius, output_type="ndarray")
+    k, j = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    keep = apart(vertex_ids[k], j)
+    keep_nearest(k[keep], pairs["v"][keep], j[keep], False)
+
     lines = shapely.linestrings(np.stack([v[e[:, 0]], v[e[:, 1]]], axis=1))
-    which, edge = shapely.STRtree(lines).query(shapely.points(v[vertex_ids]), predicate="dwithin", distance=radius)
-    away = (e[edge, 0] != vertex_ids[which]) & (e[edge, 1] != vertex_ids[which])
-    which, edge = which[away], edge[away]
-    if len(which):
-        p, a, b = v[vertex_ids[which]], v[e[edge, 0]], v[e[edge, 1]]
+    k, edge = shapely.STRtree(lines).query(shapely.points(v[vertex_ids]), predicate="dwithin", distance=radius)
+    vid = vertex_ids[k]
+    keep = apart(vid, e[edge, 0]) & apart(vid, e[edge, 1])
+    k, edge, vid = k[keep], edge[keep], vid[keep]
+    if len(k):
+        p, a, b = v[vid], v[e[edge, 0]], v[e[edge, 1]]
         d = b - a
         t = np.einsum("ij,ij->i", p - a, d) / np.einsum("ij,ij->i", d, d)
         inside = (t > 0) & (t < 1)
         dist = np.linalg.norm(p - (a + t[:, None] * d), axis=1)
-        for k, j, dd in zip(which[inside], edge[inside], dist[inside]):
-            if dd < best[k]:
-                best[k], index[k], is_edge[k] = float(dd), int(j), True
+        keep_nearest(k[inside], dist[inside], edge[inside], True)
     return best, index, is_edge
 
 
@@ -782,7 +881,12 @@ def _refuse_loose_ends(graph: Planarized) -> None:
     ends = graph.edges[loose_edge]
     owners = np.nonzero(loose_edge)[0]
     tol = graph.tolerance
-    dist, feature, is_edge = _nearest_features(graph, ends, 1e3 * tol)
+    dist, feature, is_edge = _nearest_features(graph, ends, 4 * tol)
+    for reach in (40 * tol, 400 * tol):  # farther only for the ends that found nothing near
+        far = np.flatnonzero(~np.isfinite(dist))
+        if len(far) == 0:
+            break
+        dist[far], feature[far], is_edge[far] = _nearest_features(graph, ends[far], reach)
     # the end joined to nothing at all first; else the one that needs the largest tolerance
     k = int(np.argmax(np.where(np.isfinite(dist), dist, np.inf)))
     vid, eid = int(ends[k]), int(owners[k])
@@ -807,23 +911,33 @@ _ASSIGNMENT_NAMES = {
 }
 
 
-def _refuse_near_misses(graph: Planarized) -> None:
+def _refuse_near_misses(graph: Planarized, curved: NDArray[np.bool_] | None = None) -> None:
     """Raise where two vertices, or a vertex and an edge, are closer than ``AMBIGUITY``
-    tolerances without being joined: the drawing's precision and the tolerance disagree."""
+    tolerances without being joined: the drawing's precision and the tolerance disagree.
+
+    The inner points of a sampled curve (``curved`` (S,) marks its chords) are
+    where the curve is, not where someone drew an end: they are not asked.
+    """
     tol = graph.tolerance
-    dist, feature, is_edge = _nearest_features(graph, np.arange(len(graph.vertices)), AMBIGUITY * tol)
+    asked = np.arange(len(graph.vertices))
+    if curved is not None and curved.any():
+        chords = curved[graph.stroke_of_edge]
+        on_chords = np.bincount(graph.edges[chords].ravel(), minlength=len(graph.vertices))
+        asked = np.flatnonzero(~((on_chords == 2) & (_degrees(graph) == 2)))
+    dist, feature, is_edge = _nearest_features(graph, asked, AMBIGUITY * tol)
     close = np.flatnonzero(dist <= AMBIGUITY * tol)
     if len(close) == 0:
         return
-    k = int(close[np.argmin(dist[close])])
-    d, x, y = dist[k], *graph.vertices[k]
-    near = f"edge {feature[k]}" if is_edge[k] else f"vertex {feature[k]}"
+    at = int(close[np.argmin(dist[close])])
+    k = int(asked[at])
+    d, x, y = dist[at], *graph.vertices[k]
+    near = f"edge {feature[at]}" if is_edge[at] else f"vertex {feature[at]}"
     raise InvalidPattern(
         f"vertex {k} at ({x:g}, {y:g}) is {d:.3g} from {near}: closer than {AMBIGUITY:g} x the drawing "
         f"tolerance {tol:.3g} but not joined ({len(close)} such vertices); if they meet, pass --tol "
         f"{1.5 * d:.2g}; if they are apart, --tol {d / (1.5 * AMBIGUITY):.2g}",
-        vertices=(k,) if is_edge[k] else (k, int(feature[k])),
-        edges=(int(feature[k]),) if is_edge[k] else (),
+        vertices=(k,) if is_edge[at] else (k, int(feature[at])),
+        edges=(int(feature[at]),) if is_edge[at] else (),
     )
 
 

@@ -303,7 +303,7 @@ def test_a_crease_that_ends_in_the_open_is_refused():
     with pytest.warns(SnapWarning, match="1 facet line"):
         cp = crease_pattern_from_strokes(SQUARE + [[[0, 0.5], [0.5, 0.5]]], "BBBBF")
     report = cp.metadata["fabkit:import"]
-    assert cp.num_edges == 5 and report["dropped_facet_lines"] == 1  # its end on the left edge stays
+    assert cp.num_edges == 4 and report["dropped_facet_lines"] == 1  # and its end on the left edge goes
     assert report["merged_points"] == 0 and report["duplicate_strokes"] == report["debris_strokes"] == 0
 
 
@@ -380,3 +380,35 @@ def test_faces_a_file_lists_must_be_the_faces_its_edges_bound():
         check_faces_against_graph(CreasePattern(v, e, list("BBBBV"), faces_vertices=[[0, 1, 2], [1, 2, 0], [0, 2, 3]]))
     with pytest.raises(InvalidPattern, match="leaves out 1 face"):
         check_faces_against_graph(CreasePattern(v, e, list("BBBBV"), faces_vertices=[[0, 1, 2]]))
+
+
+def test_a_line_drawn_in_pieces_is_one_edge():
+    # the square's sides in 3 pieces each, jittered within the tolerance; a valley in 4 pieces
+    rng = np.random.default_rng(5)
+    strokes = []
+    for (a, b) in [((0, 0), (1, 0)), ((1, 0), (1, 1)), ((1, 1), (0, 1)), ((0, 1), (0, 0)), ((0, 0), (1, 1))]:
+        t = np.r_[0, np.sort(rng.uniform(0.1, 0.9, 2 if a != (0, 0) or b != (1, 1) else 3)), 1]
+        pts = np.asarray(a) + t[:, None] * (np.asarray(b) - np.asarray(a))
+        pts[1:-1] += rng.uniform(-3e-5, 3e-5, pts[1:-1].shape)
+        strokes += [[pts[k], pts[k + 1]] for k in range(len(pts) - 1)]
+    letters = "B" * 12 + "V" * 4
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SnapWarning)
+        cp = crease_pattern_from_strokes(strokes, letters)
+    assert (cp.num_vertices, cp.num_edges, cp.num_faces) == (4, 5, 2)
+    assert cp.metadata["fabkit:import"]["inline_points"] == 11
+    # a bend is a vertex: a square whose bottom side kinks by 5 tolerances keeps its kink
+    kinked = [[[0, 0], [0.5, 7e-4]], [[0.5, 7e-4], [1, 0]]] + SQUARE[1:]
+    assert crease_pattern_from_strokes(kinked, "BBBBB").num_vertices == 5
+
+
+def test_a_curve_that_leaves_a_line_tangentially_touches_it():
+    from fabkit.io.svg import read_svg
+
+    svg = """<svg xmlns="http://www.w3.org/2000/svg" width="100mm" height="100mm" viewBox="0 0 100 100">
+    <rect x="0" y="0" width="100" height="100" stroke="#000" fill="none"/>
+    <line x1="0" y1="50" x2="100" y2="50" stroke="#f00"/>
+    <path d="M 0 50 Q 60 50 100 10" stroke="#00f" fill="none"/></svg>"""
+    cp = read_svg(svg)  # was: a mountain over a valley where the curve hugs the line
+    assert cp.metadata["fabkit:curves"]["curved_creases"] > 20
+    assert float(cp.faces_area.sum()) == pytest.approx(1e4, rel=1e-12)
