@@ -1,0 +1,282 @@
+"""Freeform origami (issue 12): constraints and their Jacobian, steps, repair, design.
+
+Oracles: finite differences for every Jacobian; closed forms (a right-angle corner, a
+quad bent by a known angle, a sphere's distance); the rigid simulator's fold angles
+and its refusal of the drawings before repair; fabkit.checks' Kawasaki on the
+repaired pattern; the rigid Jacobian's nullity (6 rigid motions + 1 fold).
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fabkit import checks, rigid
+from fabkit.errors import InputError, InvalidPattern, NotRigidlyFoldable
+from fabkit.freeform import (
+    System,
+    build_mesh,
+    design,
+    drag_driver,
+    make_options,
+    parse_drag,
+    parse_surface,
+    project,
+    repair,
+    rigidity_nullity,
+    run,
+)
+from fabkit.freeform.constraints import corner_angles, fold_angles, triple_products
+from fabkit.model import CreasePattern
+from fabkit.patterns import miura
+
+
+def fd_jacobian(f, x, h=1e-6):
+    cols = []
+    for i in range(len(x)):
+        e = np.zeros(len(x))
+        e[i] = h
+        cols.append((f(x + e) - f(x - e)) / (2 * h))
+    return np.column_stack(cols)
+
+
+def rotated_rounded(cp, size=10.0, decimals=3, degrees=17.0):
+    """The drawing scaled to ``size`` across, turned (so that every coordinate rounds), rounded."""
+    xy = cp.vertices_coords
+    th = np.radians(degrees)
+    rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    return cp.with_changes(vertices_coords=np.round(xy @ rot.T * (size / np.ptp(xy, axis=0).max()), decimals))
+
+
+def jittered(cp, share=1e-3, seed=0):
+    xy = cp.vertices_coords
+    size = np.ptp(xy, axis=0).max()
+    rng = np.random.default_rng(seed)
+    return cp.with_changes(vertices_coords=xy + rng.uniform(-1, 1, xy.shape) * share * size), share * size
+
+
+# ------------------------------------------------------------- kernels
+def test_corner_angle_gradient_closed_form():
+    X = np.array([[0.0, 0, 0], [2.0, 0, 0], [0, 3.0, 0]])
+    angle, ga, gb = corner_angles(X, np.array([0]), np.array([1]), np.array([2]))
+    assert angle[0] == pytest.approx(np.pi / 2)
+    # moving a toward b's side closes the angle at rate 1/|u|; b away from a opens it at 1/|w|
+    assert np.allclose(ga[0], [0, -1 / 2, 0])
+    assert np.allclose(gb[0], [-1 / 3, 0, 0])
+
+
+def test_triple_product_is_sine_of_bend():
+    """A unit square bent along its diagonal by rho: triple / (4 A A / |e|) = sin(rho)."""
+    for rho in (0.0, 0.3, -1.1):
+        # diagonal 0-1 along x, apexes at distance h either side, the right one bent up by rho
+        h = 1 / np.sqrt(2)
+        X = np.array([[0, 0, 0], [np.sqrt(2), 0, 0], [h, h, 0], [h, -h * np.cos(rho), h * np.sin(rho)]])
+        cp = CreasePattern(X[:, :2] * [1, 1] + [0, 0], [[0, 1], [1, 2], [2, 0], [0, 3], [3, 1]], ["F", "B", "B", "B", "B"])
+        quads = np.array([[0, 1, 2, 3]])
+        det, _ = triple_products(X, quads)
+        scale = 4 * 0.5 * 0.5 / np.sqrt(2)
+        assert det[0] / scale == pytest.approx(np.sin(rho), abs=1e-12)
+        angle, _ = fold_angles(X, quads)
+        assert angle[0] == pytest.approx(rho, abs=1e-12)
+        assert cp.num_faces == 2
+
+
+def test_fold_angles_match_the_rigid_simulator():
+    cp = miura(rows=3, cols=3)
+    state = rigid.fold(cp, percent=40).final
+    mesh = build_mesh(cp)
+    angle, _ = fold_angles(state.vertices_coords, mesh.crease_quads)
+    assert np.abs(angle - state.edges_foldAngle[mesh.crease_edges]).max() < 1e-12
+    assert np.abs(angle).max() > 0.5  # folded for real
+
+
+def test_fold_angle_gradient_by_finite_differences():
+    cp = miura(rows=2, cols=2)
+    mesh = build_mesh(cp)
+    X = rigid.fold(cp, percent=50).final.vertices_coords + np.random.default_rng(3).normal(size=(cp.num_vertices, 3))
+    _, g = fold_angles(X, mesh.crease_quads)
+    for q in range(len(mesh.crease_quads)):
+        quad = mesh.crease_quads[q : q + 1]
+        f = lambda x: fold_angles(x.reshape(-1, 3), quad)[0]  # noqa: E731
+        J = fd_jacobian(f, X.ravel())
+        dense = np.zeros((1, X.size))
+        for k, v in enumerate(quad[0]):
+            dense[0, 3 * v : 3 * v + 3] = g[q, k]
+        assert np.abs(J - dense).max() < 1e-7
+
+
+# ------------------------------------------------------------ the system
+def test_jacobian_by_finite_differences_with_every_option():
+    cp = miura(rows=3, cols=3)
+    mesh = build_mesh(cp)
+    opts = make_options(
+        cp.num_vertices,
+        pins=[0],
+        pin_positions=[[1.0, 2.0, 3.0]],
+        planes=[(3, [0, 0, 1], 1.0)],
+        glue=[[1, 2]],
+        mirror=([1, 0.2, 0], 0.5, [[4, 5], [6, 6]]),
+        length_edges=[0, 1],
+        lengths=[10.0, 20.0],
+    )
+    system = System(mesh, opts)
+    x = rigid.fold(cp, percent=40).final.vertices_coords.ravel()
+    x = x + np.random.default_rng(1).normal(size=x.shape) * 2
+    r, J = system.evaluate(x)
+    counts = system.counts()
+    assert J.shape == (sum(counts.values()), x.size) == (len(r), 3 * cp.num_vertices)
+    assert counts == {"developability": 4, "flat_foldability": 4, "planarity": 9, "pins": 3, "planes": 1,
+                      "glue": 3, "mirror": 4, "lengths": 2}
+    Jfd = fd_jacobian(system.residual, x)
+    assert np.abs(Jfd - J.toarray()).max() < 1e-7 * max(1.0, np.abs(Jfd).max())
+
+
+def test_residuals_vanish_on_a_rigid_fold_and_measure_kawasaki_flat():
+    cp = miura(rows=3, cols=4)
+    system = System(build_mesh(cp))
+    state = rigid.fold(cp, percent=60).final
+    assert max(system.families(system.residual(state.vertices_coords)).values()) < 1e-12
+    # flat and drawn off Kawasaki: |F| is the alternating sum fabkit.checks measures (radians)
+    bad = rotated_rounded(cp, decimals=2)
+    flat = np.column_stack([bad.vertices_coords, np.zeros(bad.num_vertices)])
+    s = System(build_mesh(bad))
+    fam = s.families(s.residual(flat))
+    assert fam["developability"] < 1e-12 and fam["planarity"] == 0.0
+    assert fam["flat_foldability"] == pytest.approx(np.radians(checks.kawasaki(bad).worst), rel=1e-9)
+    assert fam["flat_foldability"] > 1e-4
+
+
+def test_options_refuse_bad_vertices():
+    with pytest.raises(InputError, match="vertex 99"):
+        make_options(10, pins=[99])
+    with pytest.raises(InputError, match="zero normal"):
+        make_options(10, planes=[(1, [0, 0, 0], 0.0)])
+    with pytest.raises(InputError, match="vertex 12 does not exist"):
+        parse_drag("12:1,2,3", 10)
+    with pytest.raises(InputError, match="V:x,y,z"):
+        parse_drag("1:2,3", 10)
+
+
+# ------------------------------------------------------------------ repair
+@pytest.mark.parametrize("kind", ["rounded", "jittered"])
+def test_repair_makes_a_drawing_fold_rigidly(kind):
+    cp = miura(rows=5, cols=4)
+    if kind == "rounded":
+        bad = rotated_rounded(cp)
+        jitter = 0.5e-3 * np.sqrt(2)  # half a unit of the last decimal, both coordinates
+    else:
+        bad, step = jittered(cp)
+        jitter = step * np.sqrt(2)
+    assert checks.kawasaki(bad).worst > 1e-3
+    with pytest.raises(NotRigidlyFoldable):
+        rigid.fold(bad, percent=100)  # the drawing as drawn does not fold
+    fixed = repair(bad)
+    assert max(fixed.residuals.values()) < 1e-12
+    assert fixed.max_move < 3 * jitter
+    assert fixed.max_move > 0.1 * jitter  # it did move: a test that could fail
+    assert checks.kawasaki(fixed.pattern, tolerance=np.radians(1e-9)).worst < 1e-9
+    assert checks.maekawa(fixed.pattern).ok
+    assert np.array_equal(fixed.pattern.edges_vertices, bad.edges_vertices)
+    motion = rigid.fold(fixed.pattern, percent=100, frames=3)
+    assert motion.percents[-1] == pytest.approx(100.0)
+    for i in range(len(motion)):
+        assert np.abs(rigid.residual(fixed.pattern, motion.state(i))).max() < 1e-11
+        assert max(rigid.isometry_errors(motion.state(i)).values()) < 1e-9
+
+
+def test_repair_refuses_odd_vertices():
+    cp = miura(rows=2, cols=2)
+    a = cp.edges_assignment.copy()
+    interior = cp.interior_vertices[0]
+    e = np.flatnonzero((cp.edges_vertices == interior).any(axis=1) & (a != "B"))[0]
+    a[e] = "F"
+    with pytest.raises(InvalidPattern, match="odd number of creases"):
+        repair(cp.with_changes(edges_assignment=a))
+
+
+# ------------------------------------------------------------------ design
+def test_sphere_cap_fit_keeps_the_constraints_and_is_one_dof():
+    cp = miura(rows=4, cols=4, a=10, b=10, angle=70)
+    result = design(cp, target="sphere:60", steps=8)
+    assert len(result.log.residuals) == 8 and not result.log.stopped
+    assert result.worst_step_residual <= 1e-10
+    assert max(result.log.residuals) <= 1e-10
+    energies = result.log.energies
+    assert energies[-1] < 0.5 * energies[0]
+    assert result.rms_distance == pytest.approx(np.sqrt(2 * energies[-1] / cp.num_vertices), rel=1e-9)
+    developed, state = result.pattern, result.state
+    assert checks.kawasaki(developed, tolerance=np.radians(1e-9)).worst < 1e-9
+    # the designed state is a rigid state of the developed pattern, with one DOF
+    assert np.abs(rigid.residual(developed, state)).max() < 1e-11
+    assert rigid.dof(developed, state) == 1
+    system = System(build_mesh(developed))
+    assert rigidity_nullity(system, state.vertices_coords) == 7
+    flat = np.column_stack([developed.vertices_coords, np.zeros(developed.num_vertices)])
+    assert rigidity_nullity(system, flat) > 7  # the flat sheet flexes out of plane to first order
+    rigid.fold(developed, percent=100)
+
+
+def test_drag_moves_the_vertex_and_pins_hold():
+    cp = miura(rows=3, cols=3, a=10, b=10, angle=70)
+    base = design(cp, target=None, steps=0)
+    X = base.state.vertices_coords
+    mesh = build_mesh(cp)
+    v, pin = 5, 10
+    opts = make_options(cp.num_vertices, pins=[pin], pin_positions=[X[pin]])
+    system = System(mesh, opts)
+    goal = X[v] + [0.0, 0.0, 4.0]
+    gaps = []
+    Y, log = run(system, X, drag_driver([v], [goal]), steps=10, max_move=0.02,
+                 progress=lambda k, Z: gaps.append(np.linalg.norm(Z[v] - goal)))
+    assert len(gaps) == 10 and (np.diff(gaps) < 0).all()
+    assert gaps[-1] < 0.5 * np.linalg.norm(X[v] - goal)
+    assert np.abs(Y[pin] - X[pin]).max() < 1e-10
+    assert max(log.residuals) < 1e-10
+
+
+def test_surfaces():
+    s = parse_surface("sphere:5", [0, 0, 0])
+    p = np.array([[0.0, 0, 1], [3.0, 0, -5]])
+    assert np.allclose(s.distances(p), [1.0, 2.0])
+    for text in ("hypar:0.1", "hyperboloid:2,3", "cylinder:4"):
+        surf = parse_surface(text, [1, 2, 3])
+        q = np.random.default_rng(0).normal(size=(20, 3)) + [1, 2, 3]
+        f, _ = surf.implicit(surf.foot(q))
+        assert np.abs(f).max() < 1e-9
+    for bad in ("torus:1", "sphere:0", "hyperboloid:1", "hypar:0", "sphere:x"):
+        with pytest.raises(InputError):
+            parse_surface(bad, [0, 0, 0])
+
+
+# --------------------------------------------------------------------- CLI
+def fabkit(*args):
+    return subprocess.run([sys.executable, "-m", "fabkit", *map(str, args)], capture_output=True, text=True)
+
+
+def test_cli_fix_then_fold(tmp_path):
+    from fabkit.io import write
+
+    drawing = tmp_path / "drawing.fold"
+    write(drawing, rotated_rounded(miura(rows=4, cols=4)))
+    out = tmp_path / "fixed.fold"
+    r = fabkit("freeform", drawing, "--fix", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.strip().splitlines()) == 1 and "largest move" in r.stdout
+    data = json.loads(out.read_text())
+    assert data["frame_classes"] == ["foldedForm"]
+    assert data["file_frames"][0]["frame_classes"] == ["creasePattern"]
+    r = fabkit("fold", out, "--percent", "100", "-o", tmp_path / "folded.fold")
+    assert r.returncode == 0, r.stderr
+    for args, fragment in (
+        (["--target", "torus:3"], "unknown surface"),
+        (["--drag", "99:1,2,3"], "vertex 99"),
+        ([], "nothing to do"),
+        (["--fix", "--percent", "0"], "--percent"),
+    ):
+        r = fabkit("freeform", drawing, *args, "-o", tmp_path / "bad.fold")
+        assert r.returncode == 2 and "Traceback" not in r.stderr
+        lines = [l for l in r.stderr.splitlines() if l.strip()]
+        assert len(lines) == 1 and fragment in lines[0], r.stderr
+        assert not (tmp_path / "bad.fold").exists()
