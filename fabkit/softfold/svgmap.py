@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Union
@@ -236,8 +237,10 @@ def read_svg_fold_map(source: PathLike | str | bytes) -> FoldMap:
         if isinstance(source, bytes) or (isinstance(source, str) and source.lstrip().startswith("<")):
             root = ET.fromstring(source)
         else:
+            from fabkit.io.validate import read_regular_bytes
+
             where = str(source)
-            root = ET.parse(Path(source)).getroot()
+            root = ET.fromstring(read_regular_bytes(source))  # a regular file (not a pipe), with the size cap
     except FileNotFoundError:
         raise InputError("no such file", where=where) from None
     except ET.ParseError as err:
@@ -250,6 +253,10 @@ def read_svg_fold_map(source: PathLike | str | bytes) -> FoldMap:
         _walk(root, flip, None, 1.0, items)
     except FileFormatError as err:
         raise FileFormatError(str(err), where=where) from None
+    except RecursionError:
+        from fabkit import limits
+
+        raise FileFormatError(limits.SVG_DEPTH.message(sys.getrecursionlimit(), what="SVG element depth (at least)"), where=where) from None
     closed = [xy for kind, xy, c, _, _ in items if kind == "B" and c]
     open_ = [xy for kind, xy, c, _, _ in items if kind == "B" and not c]
     if not closed and not open_:
