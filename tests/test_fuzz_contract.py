@@ -317,6 +317,14 @@ SVG_CASES = {
     "no strokes": (svg(""), "no usable strokes"),
 }
 
+ORIPA_CASES = {
+    "coordinates near 1e308": ("1 0 0 1e308 1e308\n2 0 0 5 5\n", "coordinate limit"),
+    "a nan": ("2 0 0 nan 1\n", "is not a number"),
+    "a word": ("2 0 0 one 1\n", "is not a number"),
+    "250,000 lines": ("2 0 0 1 1\n" * 250_000, "FABKIT_MAX_SEGMENTS"),
+    "binary": (b"\x00\xff\xfe", "not text"),
+}
+
 MAP_CASES = {
     "boundary as strings": (map_text(boundary=[["0", 0], [100, 0], [100, 60], [0, 60]]), "(a string)"),
     "boundary near 1e300": (map_text(boundary=[[0, 0], [1e300, 0], [1e300, 1e300], [0, 60]]), "coordinate limit"),
@@ -326,6 +334,8 @@ MAP_CASES = {
     "resolution over the triangle limit": (map_text(resolution=0.05), "FABKIT_MAX_TRIANGLES"),
     "nested 5,000 deep": ("[" * 5000 + "]" * 5000, "FABKIT_MAX_JSON_DEPTH"),
     "a list, not an object": ("[]", "JSON object"),
+    "SVG map nested 5,000 deep": (svg("<g>" * 5000 + "</g>" * 5000), "FABKIT_MAX_SVG_DEPTH"),
+    "SVG map not XML": ("<svg><g></svg>", "not valid XML"),
 }
 
 
@@ -351,10 +361,18 @@ def test_hostile_svg_files(tmp_path, case):
         run_case(tmp_path, source, command, refuse=True, label=f"table SVG {command}", fragment=fragment)
 
 
+@pytest.mark.parametrize("case", sorted(ORIPA_CASES))
+def test_hostile_oripa_files(tmp_path, case):
+    text, fragment = ORIPA_CASES[case]
+    source = _write(tmp_path, "in.cp", text)
+    for command in ("check", "convert"):
+        run_case(tmp_path, source, command, refuse=True, label=f"table ORIPA {command}", fragment=fragment)
+
+
 @pytest.mark.parametrize("case", sorted(MAP_CASES))
 def test_hostile_fold_maps(tmp_path, case):
     text, fragment = MAP_CASES[case]
-    source = _write(tmp_path, "map.json", text)
+    source = _write(tmp_path, "map.svg" if case.startswith("SVG") else "map.json", text)
     run_case(tmp_path, source, "softfold", refuse=True, label="table fold map softfold", fragment=fragment)
 
 
@@ -387,12 +405,36 @@ def test_inputs_that_are_not_files_are_named_by_what_they_are(tmp_path, kind, wh
         sock.close()
     elif kind == "broken link":
         source.symlink_to(tmp_path / "nowhere.fold")
-    for command in ("check", "convert", "render", "fold"):
-        run_case(tmp_path, source, command, refuse=True, label=f"table not a file {command}", fragment=what)
-    mapfile = tmp_path / "map.json"
+    with unblocking(source if kind == "fifo" else None):
+        for command in ("check", "convert", "render", "fold"):
+            run_case(tmp_path, source, command, refuse=True, label=f"table not a file {command}", fragment=what)
     if kind == "fifo":
-        os.mkfifo(mapfile)
-        run_case(tmp_path, mapfile, "softfold", refuse=True, label="table not a file softfold", fragment=what)
+        for name in ("map.json", "map.svg"):
+            os.mkfifo(tmp_path / name)
+            with unblocking(tmp_path / name):
+                run_case(tmp_path, tmp_path / name, "softfold", refuse=True, label="table not a file softfold", fragment=what)
+
+
+@contextlib.contextmanager
+def unblocking(fifo: Path | None, after: float = 5.0):
+    """A watchdog for in-process runs on a FIFO: should a reader block on it, a writer opens and closes
+    it every ``after`` seconds, so the reader gets end-of-file and the test fails instead of hanging."""
+    import threading
+
+    stop = threading.Event()
+
+    def poke() -> None:
+        while not stop.wait(after):
+            with contextlib.suppress(OSError):
+                os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+
+    thread = threading.Thread(target=poke, daemon=True) if fifo is not None else None
+    if thread:
+        thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
 
 
 @pytest.mark.parametrize(

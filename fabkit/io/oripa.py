@@ -256,6 +256,10 @@ def _cp_lines(data: bytes, name: str) -> OripaLines:
             "'type x0 y0 x1 y1'",
             where=name,
         ) from None
+    from fabkit import limits
+
+    lines = sum(1 for line in text.splitlines() if line.strip())  # each is at most one stroke
+    limits.SEGMENTS.check(lines, where=name, what="lines (stroke segments)")
     rows, types, where = [], [], []
     for number, raw in enumerate(text.splitlines(), start=1):
         fields = raw.split()
