@@ -109,6 +109,7 @@ def fold(
     shared = shared_vertices(cp, sheets) if len(sheets) > 1 else np.zeros(cp.num_vertices, bool)
     placed = np.zeros(cp.num_vertices, dtype=bool)
     all_steps: list[dict[str, Any]] = []
+    counters: dict[str, int] = {}
     folded = 0
     for number, sheet in enumerate(sheets):
         sub = sheet.crease_pattern
@@ -123,7 +124,7 @@ def fold(
                 if progress is not None:
                     progress((done * percent + p) / max(len(sheets), 1))
 
-            xs, rhos, records = solve_steps(model, marks, steps, report, newton)
+            xs, rhos, records = solve_steps(model, marks, steps, report, newton, counters)
         except FabkitError as err:
             if len(sheets) == 1:
                 raise
@@ -164,6 +165,8 @@ def fold(
         "sheets": len(sheets),
         "steps": all_steps,
         "newton_iterations": int(sum(s["newton_iterations"] for s in all_steps)),
+        "factorizations": int(counters.get("factorizations", 0)),
+        "cg_iterations": int(counters.get("cg_iterations", 0)),
         "flipped_creases": flipped,
         "max_strain": float(strain.max(initial=0.0)),
         "max_angle_error_deg": float(np.degrees(np.abs(errors).max(initial=0.0))),

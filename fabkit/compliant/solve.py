@@ -34,13 +34,25 @@ from fabkit.compliant.dihedral import fold_angle_gradients
 PERCENT_TOLERANCE = 1e-10
 """How close (a fraction of its target) the crease furthest along must land on a step's percent."""
 
-STEP_PERCENT_TOLERANCE = 1e-3
-"""The same between frames: there the load step's exact percent does not matter."""
+STEP_PERCENT_TOLERANCE = 1.0
+"""The same between frames: there a load step's exact percent does not matter, one solve at
+the predicted load does."""
 
 MAX_LOAD = 1.25
 """Largest load fraction (rest angles stay within +-pi)."""
 
 MAX_LOAD_UPDATES = 30
+CG_TOLERANCE = 1e-6
+CG_ITERATIONS = 12
+"""Preconditioned CG on a Newton system: relative residual, and iterations before a fresh LU."""
+
+SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
+"""SuperLU in symmetric mode (minimum degree on A^T + A, diagonal pivots): half the fill of COLAMD here."""
+
+DECREMENT_TOLERANCE = 1e-10
+"""Newton stops after a full step whose decrement -g.d/2 is below this times the load's
+reference energy (sum K rest^2 / 2): the error left is of the order of its square."""
+
 FLIP_TOLERANCE = 1e-3
 """Radians a crease may sit on the wrong side of flat before it counts as flipped."""
 
@@ -66,35 +78,70 @@ class Newton:
     gradient_tolerance: float = 1e-12
 
 
+class Factor:
+    """The last sparse LU of a (shifted) Hessian, kept as a preconditioner across Newton
+    iterations and load steps; ``factorizations`` and ``cg_iterations`` count the work."""
+
+    def __init__(self) -> None:
+        self.lu: spla.SuperLU | None = None
+        self.factorizations = 0
+        self.cg_iterations = 0
+
+
+def _direction(H: sp.csc_matrix, g: NDArray, factor: Factor, mu: float) -> tuple[NDArray | None, float]:
+    """A descent direction -(H + shift I)^-1 g and the shift used.
+
+    First conjugate gradients preconditioned by the kept LU (a Hessian of a nearby
+    state: a few iterations); when they do not converge within ``CG_ITERATIONS`` or
+    give no descent direction, a fresh LU of H + shift I, the shift growing tenfold
+    from ``mu`` (or 1e-10 of the mean diagonal) until the direction descends.
+    """
+    n = len(g)
+    if factor.lu is not None and mu == 0.0:
+        lu = factor.lu
+        count = [0]
+
+        def counted(_: NDArray) -> None:
+            count[0] += 1
+
+        M = spla.LinearOperator((n, n), matvec=lu.solve, dtype=np.float64)
+        d, info = spla.cg(H, -g, rtol=CG_TOLERANCE, maxiter=CG_ITERATIONS, M=M, callback=counted)
+        factor.cg_iterations += count[0]
+        if info == 0 and np.isfinite(d).all() and float(g @ d) < 0:
+            return d, 0.0
+    base = float(np.abs(H.diagonal()).mean()) if n else 1.0
+    shift = mu
+    for _ in range(12):
+        A = H + sp.identity(n, format="csc") * shift if shift > 0 else H
+        try:
+            lu = spla.splu(A.tocsc(), **SPLU_OPTIONS)
+            factor.factorizations += 1
+            cand = -lu.solve(g)
+        except RuntimeError:
+            cand = None
+        if cand is not None and np.isfinite(cand).all() and float(g @ cand) < 0:
+            factor.lu = lu
+            return cand, shift
+        shift = max(10 * shift, 1e-10 * base)
+    return None, shift
+
+
 def _newton(
-    model: BarHinge, x: NDArray, load: Load, reference: NDArray, settings: Newton, scale: float
+    model: BarHinge, x: NDArray, load: Load, reference: NDArray, settings: Newton, scale: float,
+    factor: Factor | None = None,
 ) -> tuple[NDArray, NDArray, int, list[float], bool]:
     """Minimise the energy from x (V, 3). Returns x, unwrapped angles, iterations, energies, converged."""
     free = model.free_dofs
-    n = len(free)
+    factor = factor or Factor()
     energies: list[float] = []
     e, g, H = energy_parts(model, x, load, reference)
     energies.append(e)
-    g_scale = max(float(np.abs(g).max(initial=0.0)), 1e-300)
     force_unit = float(model.hinge_stiffness.max(initial=1.0)) / max(scale, 1e-300)
     converged = False
     mu = 0.0
+    e_ref = 0.5 * float(np.sum(model.hinge_stiffness * load.rest**2)) + 1e-300
     for it in range(1, settings.max_iterations + 1):
-        diag = np.abs(H.diagonal())
-        base = float(diag.mean()) if n else 1.0
-        d = None
-        shift = mu
-        for _ in range(12):
-            A = H + sp.identity(n, format="csc") * shift if shift > 0 else H
-            try:
-                lu = spla.splu(A.tocsc(), permc_spec="COLAMD")
-                cand = -lu.solve(g)
-            except RuntimeError:
-                cand = None
-            if cand is not None and np.isfinite(cand).all() and float(g @ cand) < 0:
-                d = cand
-                break
-            shift = max(10 * shift, 1e-10 * base)
+        d, shift = _direction(H, g, factor, mu)
         mu = 0.0 if shift == mu else shift * 0.1
         if d is None:
             break
@@ -119,6 +166,11 @@ def _newton(
             break
         x = y
         reference = rho
+        if alpha == 1.0 and -0.5 * slope <= DECREMENT_TOLERANCE * e_ref:
+            # Newton decrement at rounding level: this full step was the last useful one
+            energies.append(ey)
+            converged = True
+            break
         e, g, H = energy_parts(model, x, load, reference)
         drop = energies[-1] - e
         energies.append(e)
@@ -163,6 +215,7 @@ def solve_steps(
     steps: int,
     progress: Callable[[float], None] | None = None,
     settings: Newton | None = None,
+    stats: dict | None = None,
 ) -> tuple[list[NDArray], list[NDArray], list[StepRecord]]:
     """Load-step the model to the percents of ``marks`` (ascending, last = the end).
 
@@ -170,6 +223,7 @@ def solve_steps(
     every load step.
     """
     settings = settings or Newton()
+    factor = Factor()
     cp = model.crease_pattern
     scale = float(np.ptp(cp.vertices_coords, axis=0).max())
     target = model.hinge_target
@@ -180,6 +234,7 @@ def solve_steps(
     reference = np.zeros(len(model.hinges))
     ratio = 1.0  # load fraction / percent reached, from the last step
     history: list[tuple[float, NDArray]] = []  # (fraction reached, x) of the last steps
+    loads_seen: list[tuple[float, float]] = []  # (fraction reached, load) of the last two steps
     out_x, out_rho, records = [], [], []
     first = True
     for p in loads:
@@ -193,10 +248,11 @@ def solve_steps(
             reference = unwrapped_angles(model, x, reference)
         exact = bool(np.any(np.isclose(p, marks, rtol=0, atol=1e-12)))
         x, reference, lam, reached, iterations, energies = _load_for_percent(
-            model, x, reference, goal, ratio * goal, creases, settings, scale,
-            PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE,
+            model, x, reference, goal, _predicted_load(loads_seen, goal, ratio), creases, settings, scale,
+            PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
         ratio = lam / max(reached, 1e-300)
+        loads_seen = loads_seen[-1:] + [(reached, lam)]
         history = history[-2:] + [(reached, x.copy())]
         wrong = creases[reference[creases] * np.sign(target[creases]) < -FLIP_TOLERANCE]
         records.append(
@@ -209,7 +265,21 @@ def solve_steps(
         if exact:
             out_x.append(x.copy())
             out_rho.append(reference.copy())
+    if stats is not None:
+        stats["factorizations"] = stats.get("factorizations", 0) + factor.factorizations
+        stats["cg_iterations"] = stats.get("cg_iterations", 0) + factor.cg_iterations
     return out_x, out_rho, records
+
+
+def _predicted_load(seen: list[tuple[float, float]], goal: float, ratio: float) -> float:
+    """The load expected to bring the crease furthest along to ``goal``: linear through the
+    last two steps' (reached, load), else proportional."""
+    if len(seen) == 2 and abs(seen[1][0] - seen[0][0]) > 1e-12:
+        (r0, l0), (r1, l1) = seen
+        lam = l1 + (goal - r1) * (l1 - l0) / (r1 - r0)
+        if lam > 0:
+            return lam
+    return ratio * goal
 
 
 def _extrapolate(points: list[tuple[float, NDArray]], p: float) -> NDArray[np.float64]:
@@ -226,7 +296,7 @@ def _extrapolate(points: list[tuple[float, NDArray]], p: float) -> NDArray[np.fl
 
 def _load_for_percent(
     model: BarHinge, x: NDArray, reference: NDArray, goal: float, lam: float,
-    creases: NDArray, settings: Newton, scale: float, tolerance: float = 1e-10,
+    creases: NDArray, settings: Newton, scale: float, tolerance: float = 1e-10, factor: Factor | None = None,
 ) -> tuple[NDArray, NDArray, float, float, int, list[list[float]]]:
     """The equilibrium whose crease furthest along sits at ``goal`` (a fraction of its target).
 
@@ -242,13 +312,13 @@ def _load_for_percent(
     for _ in range(MAX_LOAD_UPDATES):
         lam = float(np.clip(lam, 0.0, MAX_LOAD))
         rest = np.clip(target * lam, -np.pi, np.pi)
-        x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale)
+        x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale, factor)
         iterations += it
         energies.append(es)
         reached = float((reference[creases] / target[creases]).max())
         history.append((lam, reached))
         miss = goal - reached
-        if abs(miss) <= tolerance or (lam >= MAX_LOAD and miss > 0):
+        if abs(miss) <= tolerance or (lam >= MAX_LOAD and miss > 0) or tolerance >= 1.0:
             break
         if len(history) >= 2 and history[-1][0] != history[-2][0]:
             (l0, r0), (l1, r1) = history[-2], history[-1]
