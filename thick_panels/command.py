@@ -16,6 +16,7 @@ import numpy as np
 
 from fabkit.errors import InputError, NotRigidlyFoldable
 from fabkit.model import CreasePattern, Motion, fold_percent
+from numpy.typing import NDArray
 
 PathLike = Union[str, os.PathLike]
 
@@ -67,6 +68,7 @@ def panels_command(
     check_collisions: bool = False,
     until_collision: bool = False,
     samples: int = 50,
+    panel_tol: float | None = None,
 ) -> Iterator[str]:
     """Run ``fabkit panels``; yields progress lines.
 
@@ -76,14 +78,87 @@ def panels_command(
     them with the same path, or one with the input's, are refused before any work is done.
     """
     from fabkit.io import read
-    from fabkit.io.atomic import atomic_open, distinct_outputs, staged_outputs
+    from fabkit.io.atomic import distinct_outputs
+    from thick_panels.panels import PANEL_TOLERANCE_MM, panel_tolerance
+
+    distinct_outputs({"IN": source, "--step": step, "--report": report, "--png": picture})
+    tol_mm = PANEL_TOLERANCE_MM if panel_tol is None else float(panel_tol)
+    if not (np.isfinite(tol_mm) and tol_mm >= 0):
+        raise InputError(f"must be a non-negative number of mm, got {tol_mm:g}", where="--panel-tol")
+    source_obj = read(source)
+    motion = motion_to_percent(source_obj, percent, frames=samples)
+    worst = panel_fit(motion, tol_mm)
+    with panel_tolerance(tol_mm):
+        yield from _panels_work(
+            motion, worst, thickness, step=step, hinge=hinge, style=style, report=report, picture=picture,
+            check_collisions=check_collisions, until_collision=until_collision, samples=samples,
+        )
+
+
+def panel_fit(motion: Motion, tol_mm: float) -> NDArray[np.float64] | None:
+    """Worst rigid-fit residual (P,) mm of every panel over the motion's states, or None when
+    every state is rigid (residuals at rounding level).
+
+    Raises:
+        InvalidPattern: a panel whose residual exceeds ``tol_mm``, naming it, the residual
+            and the percent (the state is not rigid enough to build: a compliant fold
+            whose panels bend or stretch).
+    """
+    from fabkit.errors import InvalidPattern
+    from thick_panels.panels import extract_panels, panel_residuals
+
+    cp = motion.crease_pattern
+    outlines = extract_panels(cp)
+    if not outlines:
+        return None
+    worst = np.zeros(len(outlines))
+    at = np.zeros(len(outlines))
+    for k in range(len(motion)):
+        r = panel_residuals(outlines, motion.state(k))
+        more = r > worst
+        worst[more], at[more] = r[more], motion.percents[k]
+    size = float(np.ptp(cp.vertices_coords, axis=0).max())
+    if worst.max(initial=0.0) <= 1e-9 * max(size, 1.0):
+        return None
+    i = int(np.argmax(worst))
+    if worst[i] > tol_mm:
+        over = np.flatnonzero(worst > tol_mm)
+        raise InvalidPattern(
+            f"panel {outlines[i].label} is {worst[i]:.3g} mm from its best rigid placement at {at[i]:.4g}% "
+            f"(--panel-tol {tol_mm:g} mm; {len(over)} panel(s) over it): the folded state bends or stretches "
+            "its panels; fold with stiffer facets, or allow more with --panel-tol",
+            faces=outlines[i].faces,
+        )
+    return worst
+
+
+def _panels_work(
+    motion: Motion,
+    worst: NDArray[np.float64] | None,
+    thickness: float,
+    *,
+    step: PathLike,
+    hinge: float,
+    style: str,
+    report: PathLike | None,
+    picture: PathLike | None,
+    check_collisions: bool,
+    until_collision: bool,
+    samples: int,
+) -> Iterator[str]:
+    """:func:`panels_command` after the motion is read and its panels' rigid fit checked."""
+    from fabkit.io.atomic import atomic_open, staged_outputs
     from thick_panels import build_panels, export_step, panel_report, render_panels
     from thick_panels import check_collisions as check
     from thick_panels import until_collision as until
 
-    distinct_outputs({"IN": source, "--step": step, "--report": report, "--png": picture})
-    motion = motion_to_percent(read(source), percent, frames=samples)
     panels = build_panels(motion.crease_pattern, thickness, style=style, hinge=hinge, fold_range=motion)
+    if worst is not None:
+        i = int(np.argmax(worst))
+        yield (
+            f"panel fit: worst residual {worst[i]:.3g} mm (panel {panels.panels[i].label}) from a rigid placement; "
+            "panels placed by their best rigid fit"
+        )
     yield (
         f"panels: {len(panels.panels)} panels, {len(panels.plies)} plies ({panels.style.value}, "
         f"t = {thickness:g} mm, hinge {hinge:g} mm), {panels.volumes().sum() / 1e3:.1f} cm^3"
@@ -108,8 +183,11 @@ def panels_command(
     with staged_outputs():  # no yield inside: the stage opens and closes in this frame
         export_step(panels, motion.final, step)
         if report is not None:
+            data = panel_report(panels, collision)
+            if worst is not None:
+                data["panel_fit_residual_mm"] = {p.label: float(r) for p, r in zip(panels.panels, worst)}
             with atomic_open(report, "w", encoding="utf-8") as handle:
-                json.dump(panel_report(panels, collision), handle, indent=2)
+                json.dump(data, handle, indent=2)
                 handle.write("\n")
         if picture is not None:
             render_panels(panels, motion.final, picture)

@@ -10,7 +10,10 @@ faces move isometrically).
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +26,22 @@ MERGED_ASSIGNMENTS = ("F", "J")
 
 RIGID_TOLERANCE = 1e-6
 """Largest residual of a panel's rigid fit, relative to the panel's size."""
+
+PANEL_TOLERANCE_MM = 0.1
+"""Default ``--panel-tol``: the largest residual (mm) of a panel's rigid fit that a state from
+the compliant solver may leave (its panels are then placed by their best rigid fit)."""
+
+_PANEL_TOL: contextvars.ContextVar[float | None] = contextvars.ContextVar("panel_tolerance_mm", default=None)
+
+
+@contextlib.contextmanager
+def panel_tolerance(mm: float) -> Iterator[None]:
+    """Within the block, panel placements accept rigid-fit residuals up to ``mm`` (absolute)."""
+    token = _PANEL_TOL.set(float(mm))
+    try:
+        yield
+    finally:
+        _PANEL_TOL.reset(token)
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,7 +163,8 @@ def _ro(a: NDArray) -> NDArray:
 
 # --------------------------------------------------------------- placement
 def panel_transforms(
-    panels: tuple[PanelOutline, ...], state: FoldedState, *, tolerance: float = RIGID_TOLERANCE
+    panels: tuple[PanelOutline, ...], state: FoldedState, *, tolerance: float = RIGID_TOLERANCE,
+    return_residuals: bool = False,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Rigid transforms of panels from the flat sheet (z = 0) to a folded state.
 
@@ -156,7 +176,10 @@ def panel_transforms(
 
     Raises:
         InvalidPattern: a panel that does not move rigidly in ``state`` (its
-            residual, relative to its size, exceeds ``tolerance``).
+            residual, relative to its size, exceeds ``tolerance``, and, inside
+            :func:`panel_tolerance`, exceeds that many mm), naming the worst panel.
+
+    With ``return_residuals`` also the residuals (P,) mm.
     """
     sizes = np.array([len(p.vertices) for p in panels])
     k = int(sizes.max())
@@ -183,14 +206,31 @@ def panel_transforms(
     moved = np.einsum("pij,pkj->pki", rot, flat) + trans[:, None]
     residual = (np.linalg.norm(moved - folded, axis=2) * mask).max(axis=1)
     extent = np.linalg.norm(a, axis=2).max(axis=1)
-    bad = np.flatnonzero(residual > tolerance * np.maximum(extent, 1e-300))
+    absolute = _PANEL_TOL.get()
+    limit = tolerance * np.maximum(extent, 1e-300)
+    if absolute is not None:
+        limit = np.maximum(limit, absolute)
+    bad = np.flatnonzero(residual > limit)
     if len(bad):
-        i = int(bad[0])
+        i = int(bad[np.argmax(residual[bad])])
         raise InvalidPattern(
             f"panels {index_list([panels[j].index for j in bad])} do not move rigidly "
             + (f"at {state.percent:g}% " if state.percent is not None and np.isfinite(state.percent) else "")
-            + f"(panel {panels[i].label}: residual {residual[i]:.3g} mm on a panel of radius {extent[i]:.3g} mm); "
-            "fold with rigid facets",
+            + f"(panel {panels[i].label}: residual {residual[i]:.3g} mm on a panel of radius {extent[i]:.3g} mm"
+            + (f", --panel-tol {absolute:g} mm" if absolute is not None else "")
+            + "); fold with rigid facets"
+            + (", or allow more with --panel-tol" if absolute is not None else ""),
             faces=panels[i].faces,
         )
+    if return_residuals:
+        return rot, trans, residual  # type: ignore[return-value]
     return rot, trans
+
+
+def panel_residuals(panels: tuple[PanelOutline, ...], state: FoldedState) -> NDArray[np.float64]:
+    """Worst distance (P,) mm between each panel's folded vertices and its best rigid placement."""
+    token = _PANEL_TOL.set(np.inf)
+    try:
+        return panel_transforms(panels, state, return_residuals=True)[2]  # type: ignore[misc]
+    finally:
+        _PANEL_TOL.reset(token)

@@ -163,3 +163,34 @@ def test_refusals() -> None:
         fold(one_crease(), 50.0, drive=[0])
     with pytest.raises(InputError, match="thickness"):
         Stiffness(thickness=-1.0)
+
+
+# ------------------------------------------------------------------ outputs
+def test_fold_file_carries_strain_and_render_reads_it(tmp_path: Path) -> None:
+    from fabkit.io import read, write
+    from fabkit.io.fold import folded_dict
+    from fabkit.render import state_strain
+
+    cp = miura(2, 2)
+    m = fold(cp, 60.0, frames=2, steps=4)
+    data = folded_dict(m)
+    assert len(data["fabkit:faces_strain"]) == cp.num_faces
+    assert data["fabkit:edges_angleError"] == pytest.approx(np.degrees(m.edges_angleError[-1]).tolist())
+    assert len(data["file_frames"][1]["fabkit:faces_strain"]) == cp.num_faces  # the earlier state
+    write(tmp_path / "c.fold", m)
+    back = read(tmp_path / "c.fold")
+    np.testing.assert_allclose(state_strain(back.final), m.faces_strain[-1])
+    assert state_strain(back.state(0)) is None  # the key frame's strain is not the first state's
+    # a rigid fold of the same pattern drops strain keys read from a compliant file
+    assert "fabkit:faces_strain" not in folded_dict(rigid_fold(back.crease_pattern, 30.0))
+
+
+def test_panels_fit_a_compliant_fold_within_tolerance_and_refuse_beyond() -> None:
+    from thick_panels.command import panel_fit
+
+    m = fold(miura(2, 2), 60.0, frames=2, steps=4)
+    worst = panel_fit(m, 1.0)
+    assert worst is not None and 0 < worst.max() < 1.0
+    with pytest.raises(InputError, match=r"panel P\d+ is .* mm from its best rigid placement .*--panel-tol 1e-07"):
+        panel_fit(m, 1e-7)
+    assert panel_fit(rigid_fold(miura(2, 2), 60.0, frames=2), 1e-7) is None
