@@ -120,8 +120,11 @@ FRAMES = Limit("frame count", "FABKIT_MAX_FRAMES", 2_000)
 FRAME_COORDINATES = Limit("frames x vertices", "FABKIT_MAX_FRAME_COORDINATES", 20_000_000)
 """Vertex positions of a whole motion (frames times vertices; 20 million is ~0.5 GB of coordinates)."""
 
-TRIANGLES = Limit("soft-fold triangles", "FABKIT_MAX_TRIANGLES", 1_000_000)
-"""Triangles of a soft-folding mesh, estimated from the sheet's area and the resolution."""
+TRIANGLES = Limit("soft-fold triangles", "FABKIT_MAX_TRIANGLES", 500_000)
+"""Triangles of a soft-folding mesh, estimated from the sheet's area and the resolution.
+
+Measured: 39,518 triangles peak at 209 MB (about 1.5 kB a triangle over the 150 MB of the
+imports), so 500,000 triangles is about 0.9 GB."""
 
 COORDINATE = Limit("coordinate magnitude", "FABKIT_MAX_COORDINATE", 1e9)
 """Largest |coordinate| of any input, in the file's units (mm): beyond it spatial trees overflow."""

@@ -332,6 +332,7 @@ MAP_CASES = {
     "magnitude a string": (map_text(folds=[{"points": [[50, 0], [50, 60]], "magnitude": "90"}]), "magnitude"),
     "fold point inf": (map_text().replace("[50, 60]", "[50, 1e400]"), "not a finite number"),
     "resolution over the triangle limit": (map_text(resolution=0.05), "FABKIT_MAX_TRIANGLES"),
+    "resolution 1e-300 (h * h is 0)": (map_text(resolution=1e-300), "FABKIT_MAX_TRIANGLES"),
     "nested 5,000 deep": ("[" * 5000 + "]" * 5000, "FABKIT_MAX_JSON_DEPTH"),
     "a list, not an object": ("[]", "JSON object"),
     "SVG map nested 5,000 deep": (svg("<g>" * 5000 + "</g>" * 5000), "FABKIT_MAX_SVG_DEPTH"),

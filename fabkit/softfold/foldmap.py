@@ -423,10 +423,13 @@ def validate_geometry(fold_map: FoldMap, *, where: str | None = None) -> None:
     h = fold_map.resolution
     if not (h > 0 and math.isfinite(h)):
         raise InputError(f"resolution must be positive, got {h:g}", where=where)
-    triangles = 4 * fold_map.area / (math.sqrt(3) * h * h)
-    if triangles > limits.TRIANGLES.value:
+    # compared through the finest resolution allowed: h * h underflows to 0 for h = 1e-300
+    finest = math.sqrt(4 * fold_map.area / (math.sqrt(3) * limits.TRIANGLES.value))
+    if h < finest:
+        triangles = limits.TRIANGLES.value * (finest / h) ** 2 if finest / h < 1e150 else math.inf
         raise InputError(
-            f"resolution {h:g} gives about {triangles:.3g} triangles, over the limit of "
+            f"resolution {h:g} gives {f'about {triangles:.3g}' if math.isfinite(triangles) else 'countless'} "
+            f"triangles, over the limit of "
             f"{limits.TRIANGLES.value:.3g}: use a coarser resolution ({limits.TRIANGLES.how_to_raise})",
             where=where,
         )
