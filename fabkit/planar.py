@@ -290,7 +290,9 @@ def _validated(
         assignments = list(assignments)
     bad = np.flatnonzero(~np.isfinite(segs).all(axis=(1, 2)))
     if len(bad):
-        raise InputError(f"segments {index_list(bad)} have non-finite coordinates")
+        raise InvalidPattern(  # (the reader names the file) a coordinate, or a transform, overflowed
+            f"segments {index_list(bad)} have non-finite coordinates", edges=bad
+        )
     from fabkit import limits
 
     limits.SEGMENTS.check(n, what="stroke segments")
