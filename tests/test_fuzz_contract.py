@@ -847,3 +847,14 @@ def test_fuzz_svg_files(fuzz_dir, text, command):
 @given(text=fold_maps())
 def test_fuzz_fold_maps(fuzz_dir, text):
     _fuzz(fuzz_dir, "map.json", text, "softfold", "fuzz fold map softfold")
+
+
+def test_warnings_are_printed_on_success_and_dropped_on_failure(tmp_path):
+    """A warning (here: an element with no stroke, ignored) is one line after a run that succeeds; a run
+    that fails prints its one error line only (numpy's overflow warnings on huge numbers included)."""
+    ignored = '<line x1="0" y1="0" x2="5" y2="5" stroke="none"/>'
+    good = _write(tmp_path, "in.svg", svg(SQUARE_SVG_BODY + ignored))
+    code, _, err = run_case(tmp_path, good, "check", refuse=False, label="warnings")
+    assert code == 0 and [line for line in err.splitlines() if "ignored 1 element(s)" in line], err
+    bad = _write(tmp_path, "in.svg", svg(f'<g transform="scale(1e307)">{SQUARE_SVG_BODY}</g>' + ignored))
+    run_case(tmp_path, bad, "check", refuse=True, label="warnings", fragment="coordinate")
