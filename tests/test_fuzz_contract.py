@@ -180,7 +180,7 @@ def run(argv: list[str]) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
-def check_contract(result, before, after, *, refuse: bool, label: str, fragment: str = "") -> None:
+def check_contract(result, before, after, *, refuse: bool, label: str, fragment: str = "", names: str = "") -> None:
     """Exit 2 with one ``fabkit: error:`` line and the outputs untouched; or (``refuse`` False) 0/1 too."""
     code, out, err = result
     lines = [line for line in err.splitlines() if line.strip()]
@@ -190,6 +190,7 @@ def check_contract(result, before, after, *, refuse: bool, label: str, fragment:
         assert len(lines) == 1, (label, err[-2000:])
         assert lines[0].startswith("fabkit: error: "), (label, lines[0])
         assert fragment in lines[0], (label, fragment, lines[0])
+        assert names in lines[0], (label, "the line does not name", names, lines[0])
         assert after == before, (label, "outputs changed", sorted(set(after.items()) ^ set(before.items())))
         RUNS[f"{label}: refused"] += 1
     else:
@@ -200,11 +201,14 @@ def check_contract(result, before, after, *, refuse: bool, label: str, fragment:
 
 
 def run_case(folder: Path, source: Path, command: str, *, refuse: bool, label: str, fragment: str = "",
-             extra: tuple = ()) -> tuple[int, str, str]:
+             extra: tuple = (), named: bool = False) -> tuple[int, str, str]:
+    """Run ``command`` on ``source`` with every output seeded, and check the contract (``named``: the
+    error line names the input file)."""
     seed_outputs(folder)
     before = snapshot(folder)
     result = run(argv_for(command, source, extra))
-    check_contract(result, before, snapshot(folder), refuse=refuse, label=label, fragment=fragment)
+    check_contract(result, before, snapshot(folder), refuse=refuse, label=label, fragment=fragment,
+                   names=str(source) if named else "")
     return result
 
 
@@ -351,7 +355,7 @@ def test_hostile_fold_files(tmp_path, case):
     text, fragment = FOLD_CASES[case]
     source = _write(tmp_path, "in.fold", text)
     for command in ("check", "convert", "render", "fold", "panels", "cut"):
-        run_case(tmp_path, source, command, refuse=True, label=f"table FOLD {command}", fragment=fragment)
+        run_case(tmp_path, source, command, refuse=True, label=f"table FOLD {command}", fragment=fragment, named=True)
 
 
 @pytest.mark.parametrize("case", sorted(SVG_CASES))
@@ -359,7 +363,7 @@ def test_hostile_svg_files(tmp_path, case):
     text, fragment = SVG_CASES[case]
     source = _write(tmp_path, "in.svg", text)
     for command in ("check", "convert", "render", "fold"):
-        run_case(tmp_path, source, command, refuse=True, label=f"table SVG {command}", fragment=fragment)
+        run_case(tmp_path, source, command, refuse=True, label=f"table SVG {command}", fragment=fragment, named=True)
 
 
 @pytest.mark.parametrize("case", sorted(ORIPA_CASES))
@@ -367,14 +371,14 @@ def test_hostile_oripa_files(tmp_path, case):
     text, fragment = ORIPA_CASES[case]
     source = _write(tmp_path, "in.cp", text)
     for command in ("check", "convert"):
-        run_case(tmp_path, source, command, refuse=True, label=f"table ORIPA {command}", fragment=fragment)
+        run_case(tmp_path, source, command, refuse=True, label=f"table ORIPA {command}", fragment=fragment, named=True)
 
 
 @pytest.mark.parametrize("case", sorted(MAP_CASES))
 def test_hostile_fold_maps(tmp_path, case):
     text, fragment = MAP_CASES[case]
     source = _write(tmp_path, "map.svg" if case.startswith("SVG") else "map.json", text)
-    run_case(tmp_path, source, "softfold", refuse=True, label="table fold map softfold", fragment=fragment)
+    run_case(tmp_path, source, "softfold", refuse=True, label="table fold map softfold", fragment=fragment, named=True)
 
 
 def test_the_controls_are_accepted(tmp_path):
