@@ -61,7 +61,7 @@ from scipy.spatial import cKDTree
 from fabkit.errors import InputError, InvalidPattern, index_list
 from fabkit.model import ASSIGNMENTS, default_fold_angles
 
-RELATIVE_TOLERANCE = 1e-4
+RELATIVE_TOLERANCE = 1e-3
 """Default drawing tolerance as a fraction of the bounding-box diagonal."""
 
 SHORTEST_SEGMENT_FRACTION = 1 / 8
@@ -673,11 +673,10 @@ def crease_pattern_from_strokes(
         graph, dropped_facets = _drop_loose_facet_lines(graph)
         facet_strokes = np.setdiff1d(before, graph.stroke_of_edge)
         chords = None if curved is None else np.asarray(curved, dtype=bool).reshape(-1)
-        graph, inline = _join_inline_pieces(graph, chords)
-        _refuse_loose_ends(graph)
-        _refuse_near_misses(graph, None if curved is None else np.asarray(curved, dtype=bool).reshape(-1))
         report = _snap_report(np.delete(segs, facet_strokes, axis=0), graph, dropped_facets)
-        report["inline_points"] = inline
+        graph, report["inline_points"] = _join_inline_pieces(graph, chords)
+        _refuse_loose_ends(graph)
+        _refuse_near_misses(graph, chords)
         cp = CreasePattern(
             graph.vertices, graph.edges, graph.assignments, graph.fold_angles,
             frame_unit=frame_unit, metadata={"fabkit:import": report},
@@ -884,7 +883,7 @@ def _refuse_loose_ends(graph: Planarized) -> None:
     owners = np.nonzero(loose_edge)[0]
     tol = graph.tolerance
     dist, feature, is_edge = _nearest_features(graph, ends, 4 * tol)
-    for reach in (40 * tol, 400 * tol):  # farther only for the ends that found nothing near
+    for reach in (40 * tol,):  # farther only for the ends that found nothing near
         far = np.flatnonzero(~np.isfinite(dist))
         if len(far) == 0:
             break

@@ -165,7 +165,9 @@ def test_unassigned_cut_and_flat_edges(tmp_path):
         write_cp(tmp_path / "f.cp", flat)
     back, notes = warned(AuxiliaryLinesWarning, read_oripa, tmp_path / "f.cp")
     assert len(notes) == 1 and "skipped 2 line(s)" in notes[0]
-    assert (back.num_edges, back.num_faces) == (flat.num_edges - 2, 2)
+    # the sheet with one valley across it: 6 vertices, 7 edges (the F line's ends, and the
+    # valley's midpoint, are points where a line was drawn in pieces: joined)
+    assert (back.num_vertices, back.num_edges, back.num_faces) == (6, 7, 2)
 
 
 def test_cut_line_inside_the_sheet_is_a_slit(tmp_path):
@@ -211,7 +213,8 @@ def test_spoiled_generated_files_read_as_the_generator(name, generator, atol, an
 
 @pytest.mark.parametrize(
     "stem, counts, auxiliary",
-    [("windmill", (12, 20, 9), 8), ("square-fish", (15, 24, 10), 9)],
+    # counts with the points where a line was drawn in pieces joined (fabkit.planar)
+    [("windmill", (12, 20, 9), 8), ("square-fish", (13, 22, 10), 9)],
 )
 def test_oripa_written_cp_and_opx_agree(stem, counts, auxiliary):
     """A real ORIPA pair: the .opx (with auxiliary lines, defaults left out) and the .cp."""
@@ -225,7 +228,9 @@ def test_oripa_written_cp_and_opx_agree(stem, counts, auxiliary):
 
 def test_bird_base():
     cp = read(DATA / "bird-base.cp")
-    assert (cp.num_vertices, cp.num_edges, cp.num_faces) == (13, 24, 12)
+    # 4 corners, centre, 4 flap points; the boundary's drawn midpoints join (no crease meets them)
+    assert (cp.num_vertices, cp.num_edges, cp.num_faces) == (9, 20, 12)
+    assert cp.metadata["fabkit:import"]["inline_points"] == 4
     assert kawasaki(cp).ok and maekawa(cp).ok
     np.testing.assert_allclose(cp.bounds, [[-200, -200], [200, 200]], atol=1e-12)
 
@@ -344,14 +349,14 @@ def test_written_types_and_precision(tmp_path):
 
 
 def test_tolerance_reaches_the_planarizer(tmp_path):
-    """A valley that stops 0.5 mm short of the edge: refused at the default tolerance,
-    joined to the edge with tolerance=1 (mm)."""
+    """A valley that stops 2.5 mm short of the edge: refused at the default tolerance
+    (0.57 mm on this 400 mm sheet), joined to the edge with tolerance=3 (mm)."""
     path = tmp_path / "short.cp"
-    path.write_text(SHEET + "3 -199.5 0 200 0\n")
+    path.write_text(SHEET + "3 -197.5 0 200 0\n")
     with pytest.raises(InvalidPattern) as caught:
         read(path)
     assert caught.value.where == str(path)
-    cp = read(path, tolerance=1.0)
+    cp = read(path, tolerance=3.0)
     assert (cp.num_vertices, cp.num_edges, cp.num_faces) == (6, 7, 2)
     gap = np.linalg.norm(cp.vertices_coords - [-200.0, 0.0], axis=1)
-    assert gap.min() <= 0.5 and cp.vertex_fans.degrees[np.argmin(gap)] == 3  # the crease meets the edge
+    assert gap.min() <= 2.5 and cp.vertex_fans.degrees[np.argmin(gap)] == 3  # the crease meets the edge

@@ -101,18 +101,18 @@ def test_near_coincident_ends_snap_and_the_first_point_is_kept():
 
 
 def test_tolerance_decides_what_is_one_point():
-    segs = [[[0, 0], [1, 0]], [[1.001, 0], [2, 0]]]
+    segs = [[[0, 0], [1, 0]], [[1.01, 0], [2, 0]]]
     v, e, _, _ = planarize(segs, "MM")
-    assert len(v) == 4 and len(e) == 2  # a 0.001 gap on a 2-unit drawing: 5 x 1e-4 x diagonal
-    v, e, _, _ = planarize(segs, "MM", tolerance=0.01)
+    assert len(v) == 4 and len(e) == 2  # a 0.01 gap on a 2-unit drawing: 5 x 1e-3 x diagonal
+    v, e, _, _ = planarize(segs, "MM", tolerance=0.02)
     assert len(v) == 3 and len(e) == 2
-    assert default_tolerance(segs) == pytest.approx(2e-4)
-    # never above 1/8 of the shortest real segment: a 0.05 crease on a 100-unit sheet
-    short = [[[0, 0], [100, 0]], [[50, 0], [50, 0.05]]]
-    assert default_tolerance(short) == pytest.approx(0.05 / 8)
+    assert default_tolerance(segs) == pytest.approx(2e-3)
+    # never above 1/8 of the shortest real segment: a 0.5 crease on a 100-unit sheet
+    short = [[[0, 0], [100, 0]], [[50, 0], [50, 0.5]]]
+    assert default_tolerance(short) == pytest.approx(0.5 / 8)
     # debris shorter than the relative tolerance does not lower it
-    debris = [[[0, 0], [100, 0]], [[50, 0], [50, 1e-4]]]
-    assert default_tolerance(debris) == pytest.approx(1e-4 * 100)
+    debris = [[[0, 0], [100, 0]], [[50, 0], [50, 0.05]]]
+    assert default_tolerance(debris) == pytest.approx(1e-3 * 100)
 
 
 def test_clusters_do_not_chain_across_the_sheet():
@@ -286,13 +286,13 @@ SQUARE = [[[0, 0], [1, 0]], [[1, 0], [1, 1]], [[1, 1], [0, 1]], [[0, 1], [0, 0]]
 
 
 def test_a_crease_that_stops_short_is_refused_with_the_tolerance_that_joins_it():
-    # a valley from the left edge stops 0.003 short of the right edge (tolerance 1.4e-4)
-    strokes = SQUARE + [[[0, 0.5], [0.997, 0.5]]]
-    with pytest.raises(InvalidPattern, match=r"valley edge \d+ ends at \(0.997, 0.5\) joined to nothing.*--tol 0.0045"):
+    # a valley from the left edge stops 0.03 short of the right edge (tolerance 1.4e-3)
+    strokes = SQUARE + [[[0, 0.5], [0.97, 0.5]]]
+    with pytest.raises(InvalidPattern, match=r"valley edge \d+ ends at \(0.97, 0.5\) joined to nothing.*--tol 0.045"):
         crease_pattern_from_strokes(strokes, "BBBBV")
-    cp = crease_pattern_from_strokes(strokes, "BBBBV", tolerance=0.0045)
-    # the end splits the right edge where it is (the edge bends by 0.003: within the tolerance)
-    assert cp.num_faces == 2 and sorted(cp.faces_area) == pytest.approx([0.5, 0.5], abs=0.0045)
+    cp = crease_pattern_from_strokes(strokes, "BBBBV", tolerance=0.045)
+    # the end splits the right edge where it is (the edge bends by 0.03: within the tolerance)
+    assert cp.num_faces == 2 and sorted(cp.faces_area) == pytest.approx([0.5, 0.5], abs=0.045)
 
 
 def test_a_crease_that_ends_in_the_open_is_refused():
@@ -308,14 +308,14 @@ def test_a_crease_that_ends_in_the_open_is_refused():
 
 
 def test_near_misses_are_ambiguous():
-    # a valley across the square; two mountains from the top edge meet 3e-4 above it: 2 tolerances
-    apex = [0.5, 0.5 + 3e-4]
+    # a valley across the square; two mountains from the top edge meet 3e-3 above it: 2 tolerances
+    apex = [0.5, 0.5 + 3e-3]
     strokes = SQUARE + [[[0, 0.5], [1, 0.5]], [[0.3, 1], apex], [[0.7, 1], apex]]
-    with pytest.raises(InvalidPattern, match=r"is 0.0003 from edge \d+: closer than 4 x the drawing tolerance.*"
-                       r"--tol 0.00045.*--tol 5e-05"):
+    with pytest.raises(InvalidPattern, match=r"is 0.003 from edge \d+: closer than 4 x the drawing tolerance.*"
+                       r"--tol 0.0045.*--tol 0.0005"):
         crease_pattern_from_strokes(strokes, "BBBBVMM")
-    touching = crease_pattern_from_strokes(strokes, "BBBBVMM", tolerance=4.5e-4)
-    apart = crease_pattern_from_strokes(strokes, "BBBBVMM", tolerance=5e-5)
+    touching = crease_pattern_from_strokes(strokes, "BBBBVMM", tolerance=4.5e-3)
+    apart = crease_pattern_from_strokes(strokes, "BBBBVMM", tolerance=5e-4)
     # touching, the apex splits the valley and the top half into three; apart, the top half
     # is a triangle and the face that wraps under the apex
     assert (touching.num_faces, apart.num_faces) == (4, 3)
@@ -326,10 +326,10 @@ def test_what_snapping_did_is_reported():
     rng = np.random.default_rng(0)
     strokes = np.array(SQUARE + [[[0, 0], [1, 1]], [[1, 0], [0, 1]]], dtype=float)
     doubled = np.concatenate([strokes, strokes[:, ::-1]]) + rng.uniform(-3e-5, 3e-5, (12, 2, 2))
-    with pytest.warns(SnapWarning, match=r"snapped within the drawing tolerance 0.000141: \d+ point\(s\) merged"):
+    with pytest.warns(SnapWarning, match=r"snapped within the drawing tolerance 0.00141: \d+ point\(s\) merged"):
         cp = crease_pattern_from_strokes(doubled, "BBBBMMBBBBMM")
     report = cp.metadata["fabkit:import"]
-    assert cp.num_faces == 4 and report["duplicate_strokes"] == 6 and 0 < report["largest_move"] < 1.5e-4
+    assert cp.num_faces == 4 and report["duplicate_strokes"] == 6 and 0 < report["largest_move"] < 1.5e-4 < report["tolerance"]
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # an exact drawing says nothing, nor one drawn twice exactly,
         crease_pattern_from_strokes(strokes, "BBBBMM")  # nor one whose points differ by rounding noise
@@ -398,7 +398,7 @@ def test_a_line_drawn_in_pieces_is_one_edge():
     assert (cp.num_vertices, cp.num_edges, cp.num_faces) == (4, 5, 2)
     assert cp.metadata["fabkit:import"]["inline_points"] == 11
     # a bend is a vertex: a square whose bottom side kinks by 5 tolerances keeps its kink
-    kinked = [[[0, 0], [0.5, 7e-4]], [[0.5, 7e-4], [1, 0]]] + SQUARE[1:]
+    kinked = [[[0, 0], [0.5, 7e-3]], [[0.5, 7e-3], [1, 0]]] + SQUARE[1:]
     assert crease_pattern_from_strokes(kinked, "BBBBB").num_vertices == 5
 
 
@@ -410,5 +410,5 @@ def test_a_curve_that_leaves_a_line_tangentially_touches_it():
     <line x1="0" y1="50" x2="100" y2="50" stroke="#f00"/>
     <path d="M 0 50 Q 60 50 100 10" stroke="#00f" fill="none"/></svg>"""
     cp = read_svg(svg)  # was: a mountain over a valley where the curve hugs the line
-    assert cp.metadata["fabkit:curves"]["curved_creases"] > 20
+    assert cp.metadata["fabkit:curves"]["curved_creases"] > 10
     assert float(cp.faces_area.sum()) == pytest.approx(1e4, rel=1e-12)

@@ -228,8 +228,19 @@ def test_a_crease_ending_inside_a_face_is_refused():
 def test_frog_base_folds_or_refuses_in_one_line():
     from fabkit.io import read_crease_pattern
 
-    cp = read_crease_pattern(DATA / "frog_base.svg")
-    # faces sharing two hinges (degree-2 vertices on the half-angle lines) once gave an IndexError
+    drawn = read_crease_pattern(DATA / "frog_base.svg")
+    # faces sharing two hinges (a degree-2 vertex on a crease) once gave an IndexError; the reader
+    # now joins such in-line points, so put one back on every interior crease
+    inner_creases = np.flatnonzero(~drawn.boundary_edges)
+    a, b = drawn.edges_vertices[inner_creases].T
+    mid = drawn.num_vertices + np.arange(len(inner_creases))
+    keep = np.setdiff1d(np.arange(drawn.num_edges), inner_creases)
+    cp = CreasePattern(
+        np.vstack([drawn.vertices_coords, drawn.vertices_coords[drawn.edges_vertices[inner_creases]].mean(axis=1)]),
+        np.vstack([drawn.edges_vertices[keep], np.column_stack([a, mid]), np.column_stack([mid, b])]),
+        np.concatenate([drawn.edges_assignment[keep], np.tile(drawn.edges_assignment[inner_creases], 2)]),
+        np.concatenate([drawn.edges_foldAngle[keep], np.tile(drawn.edges_foldAngle[inner_creases], 2)]),
+    )
     ef = cp.edges_faces
     inner = (ef >= 0).all(axis=1) & ~cp.boundary_edges
     pairs = np.sort(ef[inner], axis=1)
