@@ -35,7 +35,7 @@ OUTPUT_HELP = "Output file: .fold, .svg, .cp (ORIPA), .obj or .stl by suffix."
 INPUT_HELP = "Crease pattern or folded state: .fold, .svg (Origami Simulator colours), .cp or .opx (ORIPA)"
 TOL_HELP = (
     "Drawing tolerance for .svg/.cp/.opx, in the drawing's units (mm for SVG): ends closer than this are one "
-    "point, an end this close to a line splits it. Default: 1e-4 of the drawing's diagonal, at most 1/8 of "
+    "point, an end this close to a line splits it. Default: 1e-3 of the drawing's diagonal, at most 1/8 of "
     "its shortest stroke. FOLD files keep their own topology."
 )
 
