@@ -5,6 +5,8 @@
 toward a target surface and/or dragged points, and develops the final folded state
 into its crease pattern. Every accepted step keeps ``G``, ``F`` and planarity to
 ``tol``; :attr:`Design.worst_step_residual` is the largest residual over all steps.
+The developed pattern carries the designed fold angles as its rest state
+(``fabkit:start_foldAngle``): ``fabkit fold`` of the output folds on from the design.
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ from fabkit.errors import InputError, InvalidPattern
 from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import build_mesh, refuse_odd_vertices
 from fabkit.freeform.repair import START_PERCENT, develop, exact_start
-from fabkit.freeform.solve import TOL, StepLog, drag_driver, run, sum_drivers
+from fabkit.freeform.solve import TOL, StepLog, drag_driver, polish, run, sum_drivers
 from fabkit.freeform.targets import Surface, parse_surface, surface_driver, surface_energy
 from fabkit.model import CreasePattern, FoldedState, fold_percent
+from fabkit.rigid.linkage import START_KEY
 
 
 @dataclass(frozen=True)
@@ -134,7 +137,15 @@ def design(
         X, log = run(system, X, sum_drivers(*drivers), steps=steps, max_move=max_move, tol=tol,
                      energy=energy, progress=progress)
         worst = max([worst, *log.residuals])
+    X = polish(system, X).reshape(-1, 3)
     developed, state = develop(mesh, X, where=where)
+    # the designed form is the rest state its motions start from (fabkit.rigid.fold and
+    # `fabkit fold` read it): a strongly shaped design folds its creases at very unequal
+    # rates, and the rigid simulator's start from the flat sheet (every crease along its
+    # assignment alike) does not find that branch
+    meta = dict(developed.metadata)
+    meta[START_KEY] = np.degrees(np.where(developed.boundary_edges, 0.0, state.edges_foldAngle)).tolist()
+    developed = developed.with_changes(metadata=meta)
     state = FoldedState(developed, state.vertices_coords, state.edges_foldAngle,
                         float(fold_percent(state.edges_foldAngle, developed.edges_foldAngle)))
     moves = np.linalg.norm(developed.vertices_coords - cp.vertices_coords, axis=1)

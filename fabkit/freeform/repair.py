@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from fabkit.errors import FabkitError, InvalidPattern, index_list
 from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import FreeformMesh, build_mesh, refuse_odd_vertices
-from fabkit.freeform.solve import TOL, NotConverged, closest_isometric, fold_driver, project, run
+from fabkit.freeform.solve import TOL, NotConverged, closest_isometric, fold_driver, polish, project, run
 from fabkit.model import CreasePattern, FoldedState
 
 START_PERCENT = 20.0
@@ -65,7 +65,10 @@ def develop(mesh: FreeformMesh, X: NDArray, *, where: str | None = None) -> tupl
     X = np.asarray(X, dtype=np.float64).reshape(-1, 3)
     flat = unfold(X, cp.faces_vertices, cp.edges_vertices, cp.boundary_edges, rel_tol=1e-7, where=where)
     xy = align(flat.vertices_coords, cp.vertices_coords)
-    developed = cp.with_changes(vertices_coords=xy)
+    meta = {k: v for k, v in cp.metadata.items() if k not in ("fabkit:pattern", "fabkit:parameters")}
+    if "frame_title" in meta:  # a generator's parameters no longer describe the sheet
+        meta["frame_title"] = f"{meta['frame_title']} (freeform)"
+    developed = cp.with_changes(vertices_coords=xy, metadata=meta)
     angles, _ = dihedral_angles(X, developed.faces_vertices, developed.edges_vertices, developed.edges_faces)
     angles = np.where(developed.boundary_edges, 0.0, angles)
     return developed, FoldedState(developed, X, angles)
@@ -204,6 +207,7 @@ def repair(
     system = System(mesh)
     # a drawing to repair is not rigid-foldable as drawn: fold its triangulated sheet
     x = exact_start(mesh, system, percent, tol, where, try_rigid=False)
+    x = polish(system, x)
     developed, state = develop(mesh, x, where=where)
     moves = np.linalg.norm(developed.vertices_coords - cp.vertices_coords, axis=1)
     return Repair(developed, state, moves, system.families(system.residual(x)))

@@ -32,6 +32,9 @@ Driver = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 MAX_GN_MOVE = 0.05
 """Largest vertex move of one Gauss-Newton step of :func:`closest_isometric`, a share of the size."""
 
+POLISH_EPS = 1e-12
+"""Regularisation of :func:`polish`, relative to the mean diagonal of ``C C^T``."""
+
 MAX_ANGLE_STEP = 0.25
 """Largest change of any fold angle in one accepted step, radians (larger: halved)."""
 
@@ -73,6 +76,47 @@ def project(
         best = min(best, err)
         x = x - GramSolver(J).min_norm(r)
     raise NotConverged(f"the constraints did not converge (residual {err:.3g} after {it} Newton iterations)")
+
+
+def sharp_min_norm(J: sp.csr_matrix, r: NDArray, eps_relative: float = POLISH_EPS) -> NDArray[np.float64]:
+    """``J^T (J J^T + eps I)^-1 r`` (n,) with a small ``eps`` (``eps_relative`` of the mean
+    diagonal): one sparse LU, symmetric mode (the matrix is positive definite)."""
+    G = (J @ J.T).tocsc()
+    if G.shape[0] == 0:
+        return np.zeros(J.shape[1])
+    eps = eps_relative * max(float(G.diagonal().mean()), 1e-300)
+    lu = spla.splu(
+        (G + eps * sp.identity(G.shape[0], format="csc")).tocsc(),
+        permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True},
+    )
+    return J.T @ lu.solve(r)
+
+
+def polish(system: System, x: NDArray, iterations: int = 4) -> NDArray[np.float64]:
+    """Up to ``iterations`` more Newton steps from ``x`` (3 N_v,) on the manifold,
+    regularised 100 times less than a step's (:data:`POLISH_EPS`), keeping the best point.
+
+    Residuals at 1e-12 are fine for a step, but a developed pattern inherits them as
+    an error of its intrinsic geometry that folding amplifies (the tan-linear family of
+    a flat-foldable quad mesh multiplies it by the scale factor; a 16 x 16 design left
+    at 4e-13 closed the rigid loops only to 3e-11): the final state is taken down to
+    rounding (~1e-14) before it is developed. Only near a folded state, where
+    ``C C^T`` is far from singular but for redundant rows.
+    """
+    x = np.array(x, dtype=np.float64).ravel()
+    r, J = system.evaluate(x, True)
+    best, best_err = x, _error(system, r)
+    for _ in range(iterations):
+        if best_err < 1e-15:
+            break
+        x = x - sharp_min_norm(J, r)
+        r, J = system.evaluate(x, True)
+        err = _error(system, r)
+        if not np.isfinite(err):
+            break
+        if err < best_err:
+            best, best_err = x, err
+    return best
 
 
 def _error(system: System, r: NDArray) -> float:

@@ -269,6 +269,13 @@ def test_cli_fix_then_fold(tmp_path):
     assert data["file_frames"][0]["frame_classes"] == ["creasePattern"]
     r = fabkit("fold", out, "--percent", "100", "-o", tmp_path / "folded.fold")
     assert r.returncode == 0, r.stderr
+    # a design: the developed pattern folds on from its designed rest state
+    designed = tmp_path / "designed.fold"
+    r = fabkit("freeform", drawing, "--target", "hypar:0.05", "--steps", "4", "-o", designed)
+    assert r.returncode == 0, r.stderr
+    assert "RMS distance to hypar:0.05" in r.stdout and "4 steps" in r.stdout
+    r = fabkit("fold", designed, "--percent", "100", "-o", tmp_path / "designed_folded.fold")
+    assert r.returncode == 0, r.stderr
     for args, fragment in (
         (["--target", "torus:3"], "unknown surface"),
         (["--drag", "99:1,2,3"], "vertex 99"),
