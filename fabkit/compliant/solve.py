@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from fabkit.compliant.model import CREASE, BarHinge, Load, energy, energy_parts, unwrapped_angles
 from fabkit.compliant.dihedral import fold_angle_gradients
+from fabkit.errors import InputError
 
 PERCENT_TOLERANCE = 1e-10
 """How close (a fraction of its target) the crease furthest along must land on a step's percent."""
@@ -43,8 +44,11 @@ MAX_LOAD = 1.25
 
 MAX_LOAD_UPDATES = 30
 CG_TOLERANCE = 1e-6
-CG_ITERATIONS = 12
-"""Preconditioned CG on a Newton system: relative residual, and iterations before a fresh LU."""
+CG_ITERATIONS = 0
+"""Preconditioned CG on a Newton system: relative residual, and iterations before a fresh LU
+(0: off). Measured on Miura-ori sheets (benchmarks/compliant.py): the LU of a nearby state
+preconditions poorly (membrane stiffness 1e5 times the hinges'); with 12 iterations about a
+third of the Newton systems were solved by CG, for ten CG iterations per factorization saved."""
 
 SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 """SuperLU in symmetric mode (minimum degree on A^T + A, diagonal pivots): half the fill of COLAMD here."""
@@ -97,7 +101,7 @@ def _direction(H: sp.csc_matrix, g: NDArray, factor: Factor, mu: float) -> tuple
     from ``mu`` (or 1e-10 of the mean diagonal) until the direction descends.
     """
     n = len(g)
-    if factor.lu is not None and mu == 0.0:
+    if CG_ITERATIONS > 0 and factor.lu is not None and mu == 0.0:
         lu = factor.lu
         count = [0]
 
@@ -242,7 +246,7 @@ def solve_steps(
         if first:
             x = seed(model, target * goal, scale)
             reference = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
-        elif len(history) >= 2:
+        elif len(history) >= 2 and min(abs(a[0] - b[0]) for a, b in zip(history, history[1:])) > 1e-9:
             # predictor: extrapolate the path (Lagrange, in percent) from the last states
             x = _extrapolate(history, goal)
             reference = unwrapped_angles(model, x, reference)
@@ -251,6 +255,13 @@ def solve_steps(
             model, x, reference, goal, _predicted_load(loads_seen, goal, ratio), creases, settings, scale,
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
+        if exact and abs(reached - goal) > 1e-6:
+            raise InputError(
+                f"the compliant model folds this pattern only to {100 * reached:.4g}% of the {p:.4g}% asked, "
+                f"with every crease loaded to {100 * lam:.4g}% of its target: it does not fold from the flat "
+                "sheet without stretching (as crossing straight lines, an eggbox, cannot); try the rigid model "
+                "or a folded start"
+            )
         ratio = lam / max(reached, 1e-300)
         loads_seen = loads_seen[-1:] + [(reached, lam)]
         history = history[-2:] + [(reached, x.copy())]

@@ -194,3 +194,33 @@ def test_panels_fit_a_compliant_fold_within_tolerance_and_refuse_beyond() -> Non
     with pytest.raises(InputError, match=r"panel P\d+ is .* mm from its best rigid placement .*--panel-tol 1e-07"):
         panel_fit(m, 1e-7)
     assert panel_fit(rigid_fold(miura(2, 2), 60.0, frames=2), 1e-7) is None
+
+
+def test_command_line_models_and_report(tmp_path: Path) -> None:
+    import json
+    import subprocess
+    import sys
+
+    from fabkit.io import write
+    from fabkit.patterns import eggbox
+
+    def fabkit(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "fabkit", *args], capture_output=True, text=True, cwd=tmp_path)
+
+    write(tmp_path / "one.fold", one_crease())
+    write(tmp_path / "egg.fold", eggbox(2, 2))
+    r = fabkit("fold", "one.fold", "--model", "auto", "-p", "50", "-o", "rigid.fold")
+    assert r.returncode == 0 and "rigid model" in r.stdout, r.stderr
+    r = fabkit("fold", "one.fold", "--model", "compliant", "-p", "40", "--steps", "4", "-o", "c.fold", "--report", "r.json")
+    assert r.returncode == 0 and "compliant model; max strain" in r.stdout, r.stderr
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert report["model"] == "compliant" and len(report["steps"]) == 4
+    assert {"energy_N_mm", "newton_iterations", "flipped_creases", "percent"} <= set(report["steps"][0])
+    assert len(report["faces_strain"]) == 2 and abs(report["creases_angleError_deg"]["0"]) < 1e-6
+    # the eggbox folds neither way from flat: one line, exit 2, no output
+    r = fabkit("fold", "egg.fold", "--model", "auto", "-p", "40", "--steps", "4", "-o", "egg-out.fold")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "compliant model folds this pattern only" in r.stderr
+    assert not (tmp_path / "egg-out.fold").exists()
+    r = fabkit("fold", "egg.fold", "--model", "bent", "-o", "x.fold")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--model" in r.stderr
+    assert not (tmp_path / "x.fold").exists()
