@@ -789,8 +789,12 @@ def fold_maps(draw) -> str:
         kind = draw(st.sampled_from(["boundary", "fold", "number", "key", "nest", "holes", "pins", "stitches", "drop"]))
         if kind == "boundary":
             ring = data.get("boundary")
-            if isinstance(ring, list) and ring and isinstance(ring[0], list):
-                ring[draw(st.integers(0, len(ring) - 1))][draw(st.integers(0, 1))] = draw(VALUES)
+            if isinstance(ring, list) and ring:
+                i = draw(st.integers(0, len(ring) - 1))
+                if isinstance(ring[i], list) and ring[i]:
+                    ring[i][draw(st.integers(0, len(ring[i]) - 1))] = draw(VALUES)
+                else:
+                    ring[i] = draw(VALUES)
             else:
                 data["boundary"] = draw(VALUES)
         elif kind == "fold":
