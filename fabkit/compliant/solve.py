@@ -57,6 +57,10 @@ DECREMENT_TOLERANCE = 1e-10
 """Newton stops after a full step whose decrement -g.d/2 is below this times the load's
 reference energy (sum K rest^2 / 2): the error left is of the order of its square."""
 
+LIMIT_SLACK = 1e-4
+"""Radians: the line search accepts no step that takes a crease further than this (or than it
+already is) onto the wrong side of flat, or a hinge beyond +-pi: creases keep their signs."""
+
 FLIP_TOLERANCE = 1e-3
 """Radians a crease may sit on the wrong side of flat before it counts as flipped."""
 
@@ -75,11 +79,16 @@ class StepRecord:
 
 @dataclass
 class Newton:
-    """Newton settings: ``max_iterations`` per solve, step tolerance relative to the sheet size."""
+    """Newton settings: ``max_iterations`` per solve, step tolerance relative to the sheet size,
+``keep_signs`` (see there)."""
 
     max_iterations: int = 100
     step_tolerance: float = 1e-11
     gradient_tolerance: float = 1e-12
+    keep_signs: bool = False
+    """Line search refuses steps that flip a crease or pass +-pi (an active limit). Off by
+    default: on the square twist and waterbomb tessellation it stalls the fold (refused
+    below 90%) where without it they reach 90% with flipped creases, reported."""
 
 
 class Factor:
@@ -145,6 +154,7 @@ def _newton(
     mu = 0.0
     e_ref = 0.5 * float(np.sum(model.hinge_stiffness * load.rest**2)) + 1e-300
     for it in range(1, settings.max_iterations + 1):
+        allowed = max(_limits(model, reference), LIMIT_SLACK) if settings.keep_signs else np.inf
         d, shift = _direction(H, g, factor, mu)
         mu = 0.0 if shift == mu else shift * 0.1
         if d is None:
@@ -158,7 +168,7 @@ def _newton(
             dx[free] = alpha * d
             y = x + dx.reshape(-1, 3)
             rho = unwrapped_angles(model, y, reference)
-            if np.abs(rho - reference).max(initial=0.0) <= 0.5 * np.pi:
+            if np.abs(rho - reference).max(initial=0.0) <= 0.5 * np.pi and _limits(model, rho) <= allowed:
                 ey = energy(model, y, load, reference)
                 if ey <= e + 1e-4 * alpha * slope:
                     accepted = True
@@ -187,6 +197,15 @@ def _newton(
             break
     rho = unwrapped_angles(model, x, reference)
     return x, rho, it, energies, converged
+
+
+def _limits(model: BarHinge, rho: NDArray) -> float:
+    """How far (radians) hinges stray beyond their limits: creases onto the wrong side of
+    flat (against their target's sign), any hinge beyond +-pi (through the other face)."""
+    t = model.hinge_target
+    wrong = np.where(t != 0, np.maximum(-rho * np.sign(t), 0.0), 0.0)
+    over = np.maximum(np.abs(rho) - np.pi, 0.0)
+    return float(max(wrong.max(initial=0.0), over.max(initial=0.0)))
 
 
 def seed(model: BarHinge, rest: NDArray, scale: float) -> NDArray[np.float64]:
@@ -255,6 +274,12 @@ def solve_steps(
             model, x, reference, goal, _predicted_load(loads_seen, goal, ratio), creases, settings, scale,
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
+        if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD:
+            raise InputError(
+                f"the compliant model's load search stopped at {100 * reached:.4g}% of the {p:.4g}% asked "
+                f"(load {100 * lam:.4g}% of the targets): the crease furthest along does not follow the load "
+                "smoothly here; try more --steps or the rigid model"
+            )
         if exact and abs(reached - goal) > 1e-6:
             raise InputError(
                 f"the compliant model folds this pattern only to {100 * reached:.4g}% of the {p:.4g}% asked, "
@@ -321,7 +346,7 @@ def _load_for_percent(
     iterations, energies = 0, []
     history: list[tuple[float, float]] = []
     for _ in range(MAX_LOAD_UPDATES):
-        lam = float(np.clip(lam, 0.0, MAX_LOAD))
+        lam = float(np.clip(lam, 1e-6, MAX_LOAD))
         rest = np.clip(target * lam, -np.pi, np.pi)
         x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale, factor)
         iterations += it
