@@ -473,7 +473,7 @@ def panels(
     picture: Optional[Path] = typer.Option(None, "--png", help="Picture of the panels at the final state [default: beside the STEP]."),
     check_collisions: bool = typer.Option(False, "--check-collisions", help="Check every ply pair over 50 states of the motion."),
     until_collision: bool = typer.Option(False, "--until-collision", help="Find the largest collision-free percent."),
-    panel_tol: float = typer.Option(0.1, "--panel-tol", help="Largest distance, mm, of a panel's folded vertices from its best rigid placement (a compliant fold's panels bend a little); beyond it the run is refused, naming the panel. [default: 0.1]"),
+    panel_tol: float = typer.Option(0.1, "--panel-tol", help="Largest distance, mm, of a panel's folded vertices from its best rigid placement (a compliant fold's panels bend a little); beyond it the run is refused, naming the panel."),
 ) -> None:
     """Volume-trimmed thick panels (Tachi) as B-rep solids, STEP, collision checks.
 
