@@ -224,3 +224,16 @@ def test_command_line_models_and_report(tmp_path: Path) -> None:
     r = fabkit("fold", "egg.fold", "--model", "bent", "-o", "x.fold")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--model" in r.stderr
     assert not (tmp_path / "x.fold").exists()
+
+
+def test_square_base_at_100_percent_reaches_its_flat_folded_state() -> None:
+    from fabkit.io import read_crease_pattern
+    from fabkit.render import face_normals
+
+    cp = read_crease_pattern(CORPUS / "squareBase.svg")
+    m = fold(cp, 100.0, steps=5)
+    crease = np.isin(cp.edges_assignment, ["M", "V"])
+    np.testing.assert_allclose(m.edges_foldAngle[-1, crease], cp.edges_foldAngle[crease], atol=1e-6)
+    normals = face_normals(m.vertices_coords[-1], cp.faces_vertices)
+    np.testing.assert_allclose(np.abs(normals[:, 2]), 1.0, atol=1e-6)
+    assert m.report["flipped_creases"] == []
