@@ -22,7 +22,7 @@ from fabkit.errors import InputError, InvalidPattern
 from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import build_mesh, refuse_odd_vertices
 from fabkit.freeform.repair import START_PERCENT, develop, exact_start
-from fabkit.freeform.solve import TOL, StepLog, drag_driver, polish, run, sum_drivers
+from fabkit.freeform.solve import MAX_MOVE, TOL, StepLog, drag_driver, polish, run, sum_drivers
 from fabkit.freeform.targets import Surface, parse_surface, surface_driver, surface_energy
 from fabkit.model import CreasePattern, FoldedState, fold_percent
 from fabkit.rigid.linkage import START_KEY
@@ -89,7 +89,7 @@ def design(
     drags: Sequence[tuple[int, ArrayLike]] = (),
     steps: int = 20,
     percent: float = START_PERCENT,
-    max_move: float = 0.02,
+    max_move: float = MAX_MOVE,
     tol: float = TOL,
     progress: Callable[[int, NDArray], None] | None = None,
     where: str | None = None,
@@ -103,7 +103,7 @@ def design(
         drags: (vertex, point (3,)) pairs to pull toward, in the start state's frame.
         steps: constrained steps (none: only the repair).
         percent: how far the sheet is folded before the constraints are imposed.
-        max_move: largest vertex move per step, a share of the sheet's size.
+        max_move: largest vertex move asked per step, a share of the mean edge length.
         tol: max-norm residual kept at every step.
         progress: ``progress(k, X)`` after every step.
 

@@ -50,6 +50,7 @@ class FreeformMesh:
             that triple product / scale is the sine of the hinge's fold angle.
         crease_quads: (K, 4) the same for creases; ``crease_edges`` (K,) their ids.
         size: the sheet's bounding-box diagonal (length).
+        edge_scale: the mean length of the triangulated sheet's edges (length).
     """
 
     pattern: CreasePattern
@@ -70,6 +71,7 @@ class FreeformMesh:
     crease_quads: NDArray[np.int64]
     crease_edges: NDArray[np.int64]
     size: float
+    edge_scale: float
 
     @property
     def num_vertices(self) -> int:
@@ -146,7 +148,7 @@ def build_mesh(cp: CreasePattern, where: str | None = None) -> FreeformMesh:
     size = float(np.linalg.norm(np.ptp(xy, axis=0))) or 1.0
     return FreeformMesh(
         cp, tri, triangles, v, nxt, prv, g_row[v], f_row[v], sign, interior, f_vertices, odd,
-        hinge_quads, hinge_edges, scale, crease_quads, crease_edges, size,
+        hinge_quads, hinge_edges, scale, crease_quads, crease_edges, size, float(tri.edges_length.mean()),
     )
 
 

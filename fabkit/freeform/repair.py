@@ -122,7 +122,7 @@ def start_state(mesh: FreeformMesh, percent: float = START_PERCENT, *, try_rigid
         X0 = np.column_stack([tri.vertices_coords, np.zeros(tri.num_vertices)])
         rng = np.random.default_rng(0)
         X0[:, 2] = 1e-3 * mesh.size * rng.standard_normal(len(X0))
-        X, _ = run(system, X0, fold_driver(system), steps=max(1, int(percent / 2)), max_move=0.01)
+        X, _ = run(system, X0, fold_driver(system), steps=max(1, int(percent / 2)), max_move=0.1)
         return X
 
 

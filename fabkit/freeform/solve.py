@@ -32,6 +32,10 @@ Driver = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 MAX_GN_MOVE = 0.05
 """Largest vertex move of one Gauss-Newton step of :func:`closest_isometric`, a share of the size."""
 
+MAX_MOVE = 0.1
+"""Default cap of a step's drive: the largest vertex move as a share of the mean edge
+length (a share of the sheet's size took 43 halvings in 20 steps of a 16 x 16 design)."""
+
 POLISH_EPS = 1e-12
 """Regularisation of :func:`polish`, relative to the mean diagonal of ``C C^T``."""
 
@@ -214,7 +218,7 @@ def run(
     driver: Driver,
     *,
     steps: int = 20,
-    max_move: float = 0.02,
+    max_move: float = MAX_MOVE,
     tol: float = TOL,
     energy: Callable[[NDArray], float] | None = None,
     progress: Callable[[int, NDArray], None] | None = None,
@@ -223,7 +227,7 @@ def run(
     """Drive ``x`` (N_v, 3) by ``driver`` for up to ``steps`` constrained steps.
 
     Each step asks for ``driver(X)``, capped so that no vertex moves more than
-    ``max_move`` times the sheet's size, and keeps the constraints to ``tol``.
+    ``max_move`` times the mesh's mean edge length, and keeps the constraints to ``tol``.
     Stops early when the projected drive is below ``stop`` times the size (a
     driver at rest), or when no step holds (``log.stopped`` says why; the state is
     the last accepted one). ``progress(k, X)`` after every accepted step.
@@ -237,7 +241,7 @@ def run(
         X = x_flat.reshape(-1, 3)
         dx0 = np.asarray(driver(X), dtype=np.float64).reshape(-1, 3)
         moving = np.linalg.norm(dx0, axis=1).max(initial=0.0)
-        cap = max_move * size
+        cap = max_move * system.mesh.edge_scale
         if moving > cap:
             dx0 = dx0 * (cap / moving)
         free = tangent(system, x_flat, dx0.ravel()) if moving > 0 else np.zeros_like(x_flat)

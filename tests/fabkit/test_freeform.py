@@ -228,7 +228,7 @@ def test_drag_moves_the_vertex_and_pins_hold():
     system = System(mesh, opts)
     goal = X[v] + [0.0, 0.0, 4.0]
     gaps = []
-    Y, log = run(system, X, drag_driver([v], [goal]), steps=10, max_move=0.02,
+    Y, log = run(system, X, drag_driver([v], [goal]), steps=10, max_move=0.1,
                  progress=lambda k, Z: gaps.append(np.linalg.norm(Z[v] - goal)))
     assert len(gaps) == 10 and (np.diff(gaps) < 0).all()
     assert gaps[-1] < 0.5 * np.linalg.norm(X[v] - goal)
