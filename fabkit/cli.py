@@ -614,7 +614,7 @@ def demo(
 def freeform_command(
     source: Path = typer.Argument(..., metavar="IN", help=INPUT_HELP),
     output: Path = typer.Option(..., "-o", "--output", help="FOLD file (.fold): the designed folded state and its developed creasePattern frame."),
-    target: Optional[str] = typer.Option(None, "--target", help="Attract every vertex to sphere:R, cylinder:R (axis along y), hypar:k (1/length) or hyperboloid:a,c (axis along y), placed at the folded sheet's centroid (tops touching it)."),
+    target: Optional[str] = typer.Option(None, "--target", help="Attract every vertex to sphere:R, cylinder:R (axis along y), hypar:k (1/length) or hyperboloid:a,c (axis along y), placed at the folded sheet's centroid (tops touching it); or a triangle mesh MESH.obj in the folded start's frame."),
     drag: Optional[list[str]] = typer.Option(None, "--drag", help="V:x,y,z: pull vertex V toward the point (the folded start's frame, base face in place as in `fabkit fold`); repeatable."),
     fix: bool = typer.Option(False, "--fix", help="Repair a drawing that is almost foldable (rounded or jittered coordinates): the nearest exactly flat- and rigid-foldable pattern."),
     steps: int = typer.Option(20, "--steps", help="Constrained design steps toward --target / --drag."),

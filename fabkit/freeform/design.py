@@ -125,7 +125,7 @@ def design(
     drivers = []
     surface = None
     if target is not None:
-        surface = target if isinstance(target, Surface) else parse_surface(target, X.mean(axis=0))
+        surface = parse_surface(target, X.mean(axis=0), where="--target") if isinstance(target, str) else target
         drivers.append(surface_driver(surface, attract))
     if drags:
         vs = np.array([int(v) for v, _ in drags])

@@ -287,3 +287,31 @@ def test_cli_fix_then_fold(tmp_path):
         lines = [l for l in r.stderr.splitlines() if l.strip()]
         assert len(lines) == 1 and fragment in lines[0], r.stderr
         assert not (tmp_path / "bad.fold").exists()
+
+
+def test_mesh_target(tmp_path):
+    from fabkit.freeform.targets import closest_on_triangles, read_obj_mesh
+
+    rng = np.random.default_rng(0)
+    a, b, c, p = (rng.normal(size=(200, 3)) for _ in range(4))
+    q = closest_on_triangles(p, a, b, c)
+    d = np.linalg.norm(q - p, axis=1)
+    sampled = np.full(200, np.inf)
+    for u in np.linspace(0, 1, 41):
+        for v in np.linspace(0, 1 - u, max(2, int(41 * (1 - u)))):
+            sampled = np.minimum(sampled, np.linalg.norm(a + (b - a) * u + (c - a) * v - p, axis=1))
+    assert (d <= sampled + 1e-12).all() and (sampled - d).max() < 0.05
+    # a plane z = 2 as an OBJ: distances are |z - 2|, and a design pulls the sheet onto it
+    obj = tmp_path / "plane.obj"
+    obj.write_text("v -500 -500 2\nv 500 -500 2\nv 500 500 2\nv -500 500 2\nf 1 2 3 4\n")
+    plane = read_obj_mesh(str(obj))
+    pts = rng.normal(size=(30, 3)) * 10
+    assert np.allclose(plane.distances(pts), np.abs(pts[:, 2] - 2))
+    cp = miura(rows=3, cols=3, a=10, b=10, angle=70)
+    result = design(cp, target=str(obj), steps=6)
+    assert result.worst_step_residual <= 1e-10
+    assert result.log.energies[-1] < result.log.energies[0]
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nf 1 2 3\n")
+    with pytest.raises(InputError, match="line 2"):
+        read_obj_mesh(str(bad))
