@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from fabkit.errors import InvalidPattern, index_list
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern
+from fabkit.rigid.linkage import START_KEY
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,6 +101,12 @@ def build_mesh(cp: CreasePattern, where: str | None = None) -> FreeformMesh:
             that cannot be split into triangles.
     """
     tri = cp.triangulated()
+    start = cp.metadata.get(START_KEY)
+    if start is not None and tri is not cp:  # a rest state: the new diagonals rest flat
+        extra = np.zeros(tri.num_edges - cp.num_edges)
+        meta = dict(tri.metadata)
+        meta[START_KEY] = np.concatenate([np.asarray(start, dtype=np.float64).ravel(), extra]).tolist()
+        tri = tri.with_changes(metadata=meta)
     triangles = np.asarray(tri.faces_vertices[:, :3], dtype=np.int64)
     n_v = tri.num_vertices
     v = triangles.ravel()

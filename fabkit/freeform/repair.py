@@ -24,6 +24,7 @@ from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import FreeformMesh, build_mesh, refuse_odd_vertices
 from fabkit.freeform.solve import TOL, NotConverged, closest_isometric, fold_driver, polish, project, run
 from fabkit.model import CreasePattern, FoldedState
+from fabkit.rigid.linkage import START_KEY
 
 START_PERCENT = 20.0
 """How far the sheet is folded before it is projected (the crease furthest along at
@@ -65,8 +66,9 @@ def develop(mesh: FreeformMesh, X: NDArray, *, where: str | None = None) -> tupl
     X = np.asarray(X, dtype=np.float64).reshape(-1, 3)
     flat = unfold(X, cp.faces_vertices, cp.edges_vertices, cp.boundary_edges, rel_tol=1e-7, where=where)
     xy = align(flat.vertices_coords, cp.vertices_coords)
-    meta = {k: v for k, v in cp.metadata.items() if k not in ("fabkit:pattern", "fabkit:parameters")}
-    if "frame_title" in meta:  # a generator's parameters no longer describe the sheet
+    # a generator's parameters no longer describe the sheet, nor the drawing's rest state its geometry
+    meta = {k: v for k, v in cp.metadata.items() if k not in ("fabkit:pattern", "fabkit:parameters", START_KEY)}
+    if "frame_title" in meta:
         meta["frame_title"] = f"{meta['frame_title']} (freeform)"
     developed = cp.with_changes(vertices_coords=xy, metadata=meta)
     angles, _ = dihedral_angles(X, developed.faces_vertices, developed.edges_vertices, developed.edges_faces)
