@@ -10,6 +10,7 @@ it takes gigabytes; ``NaN`` and ``Infinity``
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 from pathlib import Path
@@ -48,6 +49,8 @@ def parse_json(text: str, *, where: str | None = None, raw: bytes | None = None)
     depth, containers = json_shape(raw if raw is not None else text.encode("utf-8", "surrogatepass"))
     limits.JSON_DEPTH.check(depth, where=where)
     limits.JSON_CONTAINERS.check(containers, where=where)
+    collecting = gc.isenabled()
+    gc.disable()  # millions of new lists, none cyclic: the collector's passes cost a fifth of the parse
     try:
         return json.loads(text, parse_constant=_no_constants)
     except json.JSONDecodeError as err:
@@ -60,3 +63,6 @@ def parse_json(text: str, *, where: str | None = None, raw: bytes | None = None)
         ) from None
     except ValueError as err:  # NaN/Infinity, an integer of more than 4300 digits
         raise FileFormatError(f"not valid JSON: {err}", where=where) from None
+    finally:
+        if collecting:
+            gc.enable()
