@@ -159,16 +159,9 @@ def _third_vertex(tris: NDArray, a: NDArray, b: NDArray) -> NDArray[np.int64]:
 # --------------------------------------------------------------- energy
 @dataclass(frozen=True)
 class Load:
-    """Rest angles of the hinges (H,) and a pin: one hinge held near an angle by a stiff spring.
-
-    ``rest``: the springs' rest angles (target x fraction; 0 for facets);
-    ``pin``: hinge index or -1; ``pin_rest``, ``pin_stiffness`` its spring.
-    """
+    """The hinge springs' rest angles (H,) radians: target x load fraction (0 for facets)."""
 
     rest: NDArray[np.float64]
-    pin: int = -1
-    pin_rest: float = 0.0
-    pin_stiffness: float = 0.0
 
 
 def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray) -> NDArray[np.float64]:
@@ -184,8 +177,6 @@ def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray) -> float
     rho = unwrapped_angles(model, x, reference)
     out = 0.5 * float(np.sum(model.bar_stiffness * stretch**2))
     out += 0.5 * float(np.sum(model.hinge_stiffness * (rho - load.rest) ** 2))
-    if load.pin >= 0:
-        out += 0.5 * load.pin_stiffness * (rho[load.pin] - load.pin_rest) ** 2
     return out
 
 
@@ -201,13 +192,9 @@ def energy_parts(
     stretch = length - model.bar_length
     kb = model.bar_stiffness
     rho = unwrapped_angles(model, x, reference)
-    kh = model.hinge_stiffness.copy()
+    kh = model.hinge_stiffness
     moment = kh * (rho - load.rest)
     e = 0.5 * float(np.sum(kb * stretch**2)) + 0.5 * float(np.sum(kh * (rho - load.rest) ** 2))
-    if load.pin >= 0:
-        e += 0.5 * load.pin_stiffness * (rho[load.pin] - load.pin_rest) ** 2
-        moment[load.pin] += load.pin_stiffness * (rho[load.pin] - load.pin_rest)
-        kh[load.pin] += load.pin_stiffness
     grad = np.zeros((nv, 3))
     f = (kb * stretch)[:, None] * u
     np.add.at(grad, b, f)

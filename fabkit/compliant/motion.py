@@ -33,10 +33,11 @@ class CompliantMotion(Motion):
 
     Attributes (besides :class:`~fabkit.model.Motion`'s):
         faces_strain: (N, F) mean absolute bar strain of each face, per state.
-        edges_angleError: (N, E) radians, fold angle minus its spring's rest angle
-            (target x load for creases, 0 for facet edges, 0 on the boundary).
+        edges_angleError: (N, E) radians, fold angle minus the state's percent of its
+            target (how far each crease lags or leads a uniform fold; for ``F`` edges
+            their fold angle; 0 on the boundary).
         report: JSON-ready dict: ``model``, ``material``, ``steps`` (percent, energy,
-            Newton iterations, flipped creases per load step), ``flipped``,
+            Newton iterations, flipped creases per load step), ``flipped_creases``,
             ``max_strain``, ``max_angle_error_deg``.
     """
 

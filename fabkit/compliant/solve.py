@@ -1,18 +1,23 @@
 """Static load stepping of the bar-and-hinge model: Newton with line search.
 
 The load goes from the flat sheet to ``percent`` in ``steps`` increments (frame
-percents are among them). At load p% every crease springs toward p% of its target,
-and the crease furthest along is pinned at exactly p% of its target (a stiff spring
-whose rest angle is corrected until the crease sits there, an augmented-Lagrangian
-pin), so that ``percent`` means what it means for the rigid solver: the crease
-furthest along has reached p% of its target. When another crease overtakes the
-pinned one, the pin moves to it and the step is solved again.
+percents are among them). At load lam every crease springs toward lam times its
+target and facets toward flat. ``percent`` means what it means for the rigid solver,
+the crease furthest along has reached p% of its target: at a frame the load is found
+by a secant iteration on lam (each evaluation a Newton solve warm started from the
+last) until the crease furthest along sits at p% (1e-10); between frames one solve at
+the load predicted from the last two steps does. A percent the model cannot reach
+(the load capped at 125%) is refused, not written under a lesser state's name. The
+start of each step is extrapolated (Lagrange, in percent) from the last three states.
 
 Each step is solved by Newton's method on the total energy: the sparse Hessian over
 the free coordinates, shifted by mu I when it is not positive definite enough for a
 descent direction (mu grows tenfold until it is), factorised by a sparse LU
-(``scipy.sparse.linalg.splu``), and a backtracking (Armijo) line search, so the
-energy decreases at every iteration. The flat start is a bifurcation: the first step
+(``scipy.sparse.linalg.splu``, symmetric mode), and a backtracking (Armijo) line
+search that also keeps every hinge within a quarter turn per iteration, so the energy
+decreases at every iteration; it stops after a full step whose Newton decrement is at
+rounding level. Creases that end a step on the wrong side of flat are recorded
+(``StepRecord.flipped``). The flat start is a bifurcation: the first step
 starts from the flat sheet lifted by the crease signs (valleys up, mountains down: the
 least-squares out-of-plane field whose linearised fold angles are those of the first
 load), as the rigid solver starts along every crease's assignment.

@@ -840,7 +840,7 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
 STRAIN_KEY = "fabkit:faces_strain"
 ANGLE_ERROR_KEY = "fabkit:edges_angleError"
 """Per-state keys of a compliant fold (:class:`fabkit.compliant.CompliantMotion`): mean absolute
-bar strain of each face, and each edge's fold angle minus its spring's rest angle (degrees)."""
+bar strain of each face, and each edge's fold angle minus the state's percent of its target (degrees)."""
 
 
 def _strain_keys(motion: Motion, i: int, key: dict[str, Any] | None = None) -> dict[str, Any]:
