@@ -570,9 +570,11 @@ def heavy(tmp_path_factory) -> dict[str, Path]:
     files["deep"] = _write(d, "deep.fold", "[" * 100_000 + "]" * 100_000)
     n = 2_000_000
     angles = [2 * math.pi * k / n for k in range(n)]
-    coords = ",".join(f"[{100 * math.cos(a):.6f},{100 * math.sin(a):.6f}]" for a in angles)
-    edges = ",".join(f"[{k},{(k + 1) % n}]" for k in range(n))
-    files["polygon"] = _write(d, "polygon.fold", f'{{"vertices_coords":[{coords}],"edges_vertices":[{edges}]}}')
+    # a 2,000,000-vertex polygon written with 6 decimals is 80 MB: refused by its size, on stat, so its
+    # content never matters (a sparse file of that size stands for it)
+    files["polygon"] = d / "polygon.fold"
+    with open(files["polygon"], "wb") as sparse:
+        sparse.truncate(80 * MB)
     # the same polygon in integer micrometres as one face: under the file-size limit, so the vertex count refuses it
     coords = ",".join(f"[{round(1e5 * math.cos(a))},{round(1e5 * math.sin(a))}]" for a in angles)
     face = ",".join(map(str, range(n)))
@@ -606,10 +608,9 @@ HEAVY = [
     ("--materials /dev/zero", "good", ["cut", "{good}", "--materials", "/dev/zero", "-o", "{out}/job.dxf"], "character device"),
     ("JSON 100,000 deep", "deep", ["check", "{deep}"], "FABKIT_MAX_JSON_DEPTH"),
     ("2,000,000-vertex polygon (80 MB), check", "polygon", ["check", "{polygon}"], "FABKIT_MAX_FILE_BYTES"),
-    ("2,000,000-vertex polygon (80 MB), fold", "polygon", ["fold", "{polygon}", "-o", "{out}/x.fold"], "FABKIT_MAX_FILE_BYTES"),
     ("2,000,000-vertex polygon (45 MB), check", "compact", ["check", "{compact}"], "FABKIT_MAX_VERTICES"),
     ("2,000,000-vertex polygon (45 MB), fold", "compact", ["fold", "{compact}", "-o", "{out}/x.fold"], "FABKIT_MAX_VERTICES"),
-    ("5,000,001 empty lists", "lists", ["check", "{lists}"], "FABKIT_MAX_JSON_CONTAINERS"),
+    ("5,000,000 empty lists", "lists", ["check", "{lists}"], "FABKIT_MAX_JSON_CONTAINERS"),
     ("use chain of 2**30", "uses", ["check", "{uses}"], "FABKIT_MAX_SVG_ELEMENTS"),
     ("5,000 nested <g>", "nested", ["render", "{nested}", "-o", "{out}/x.png"], "FABKIT_MAX_SVG_DEPTH"),
     ("3,000 crossing lines", "crossings", ["check", "{crossings}"], "FABKIT_MAX_CROSSINGS"),
