@@ -70,7 +70,7 @@ SHORTEST_SEGMENT_FRACTION = 1 / 8
 FLOOR = 1e-6
 """The least default tolerance, relative to the diagonal counted as at least 1 unit."""
 
-NOISE = 1e-9
+NOISE = 1e-6
 """Moves below this fraction of the drawing's size are rounding noise, not worth a word."""
 
 AMBIGUITY = 4.0
