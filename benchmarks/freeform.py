@@ -11,14 +11,14 @@ repaired pattern to 100% (fabkit.rigid.fold, 5 frames); the drawings themselves 
 Part 2, design: a generalized Miura-ori (N x N cells, alpha = 70 deg, a = b = 10) fitted
 to a sphere cap, a hypar and a hyperboloid (sizes relative to the sheet), ``--steps``
 constrained steps. Printed per size and target: runtime, steps, the largest residual
-max |G|, |F|, planarity over every step, RMS and largest vertex-to-surface distance
-(the vertices' side of the Hausdorff distance) as a share of the sheet's size, Kawasaki
+max |G|, |F|, planarity over every step, RMS distance after the first step and at the end, and the largest vertex-to-surface
+distance (the vertices' side of the Hausdorff distance), as shares of the sheet's size, Kawasaki
 of the developed pattern, its rigid DOF at the designed state (fabkit.rigid.dof; 1
 expected), the nullity of the rigid Jacobian in vertex coordinates (7 expected: six
 rigid motions and the fold; dense SVD, N <= 8), and the ratio of the design's time to a
 rigid fold of the developed pattern from the designed state (its rest state) on to 100%;
 the closure residual printed is the worst over that fold and an unfolding back to flat
-(N <= 16).
+(every size).
 
     python benchmarks/freeform.py                        # N = 4 8 16 32
     python benchmarks/freeform.py --sizes 4 8 --steps 10
@@ -100,7 +100,7 @@ def part_design(sizes: list[int], steps: int, kinds: list[str]) -> None:
     from fabkit.patterns import miura
 
     print(f"\ndesign, generalized Miura-ori N x N, alpha 70 deg, {steps} steps")
-    print(f"{'N':>3} {'target':>12} {'time':>7} {'steps':>5} {'worst res':>9} {'RMS/size':>9} {'max/size':>9} "
+    print(f"{'N':>3} {'target':>12} {'time':>7} {'steps':>5} {'worst res':>9} {'RMS0/size':>9} {'RMS/size':>9} {'max/size':>9} "
           f"{'kawasaki':>9} {'dof':>4} {'null':>4} {'fold/des':>8} {'fold res':>9}")
     for n in sizes:
         cp = miura(rows=n, cols=n, a=10.0, b=10.0, angle=70.0)
@@ -115,12 +115,14 @@ def part_design(sizes: list[int], steps: int, kinds: list[str]) -> None:
             dof = rigid.dof(dev, state)
             null = rigidity_nullity(System(build_mesh(dev)), state.vertices_coords) if n <= 8 else -1
             ratio, fold_res, note = float("nan"), float("nan"), result.log.stopped
-            if n <= 16:
+            if n <= 32:
                 try:
                     ratio, fold_res = _fold_on_and_back(dev, t)
                 except FabkitError as err:
                     note = f"rigid fold refused: {err}"
+            rms0 = np.sqrt(2 * result.log.energies[0] / cp.num_vertices) if result.log.energies else float("nan")
             print(f"{n:>3} {kind:>12} {t:>6.2f}s {len(result.log.residuals):>5} {result.worst_step_residual:>9.2g} "
+                  f"{rms0 / size:>9.3g} "
                   f"{result.rms_distance / size:>9.3g} {result.max_distance / size:>9.3g} "
                   f"{checks.kawasaki(dev, tolerance=1e-12).worst:>9.2g} {dof:>4} {null if null >= 0 else '-':>4} "
                   f"{ratio:>8.3g} {fold_res:>9.2g}" + (f"  [{note}]" if note else ""))
