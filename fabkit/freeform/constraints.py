@@ -11,7 +11,8 @@ Rows, in this order (Tachi, "Freeform Origami"):
   hinge's fold angle (dimensionless);
 * options: pinned vertices (3 rows each, length), a vertex on a plane (1 row),
   glued vertices (3 rows), mirror pairs about a plane (3 rows; 1 for a vertex on
-  the mirror), edge lengths (1 row, length).
+  the mirror), edge lengths (1 row, length), fold angles held at a bound (1 row,
+  radians; the active set of :mod:`fabkit.freeform.bounds`).
 
 Angle gradients are Tachi's ``b_ij`` vectors: for the corner ``theta`` at ``j``
 between ``u = x_i - x_j`` and ``w = x_k - x_j`` with unit normal ``n = u x w / |u x w|``,
@@ -106,6 +107,9 @@ class Options:
         mirror_normal, mirror_offset: the mirror plane ``n . x = d`` of ``mirror_pairs``
             (Nm, 2): ``x_a`` is the reflection of ``x_b`` (a == b: on the mirror).
         length_edges: (Nl,) edges of the triangulated sheet held at ``lengths`` (Nl,).
+        angle_rows: (Na,) creases (rows of ``mesh.crease_quads``) whose fold angle is held
+            at ``angle_values`` (Na,) radians: the active bounds of
+            :mod:`fabkit.freeform.bounds` (M/V signs, fold-angle ranges).
     """
 
     pins: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -119,6 +123,8 @@ class Options:
     mirror_pairs: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     length_edges: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     lengths: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    angle_rows: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    angle_values: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
 
 def make_options(
@@ -196,6 +202,7 @@ class System:
             "glue": 3 * len(o.glue),
             "mirror": sum(3 if a != b else 1 for a, b in o.mirror_pairs),
             "lengths": len(o.length_edges),
+            "angles": len(o.angle_rows),
         }
 
     def families(self, r: NDArray) -> dict[str, float]:
@@ -291,6 +298,13 @@ class System:
                 u = d / ln[:, None]
                 trip.append(_coo_block(row0, np.arange(len(ln)), ev, np.stack([-u, u], axis=1)))
             row0 += len(ln)
+        if len(o.angle_rows):
+            quads = m.crease_quads[o.angle_rows]
+            rho, g = fold_angles(X, quads)
+            res.append(rho - o.angle_values)
+            if jacobian:
+                trip.append(_coo_block(row0, np.arange(len(rho)), quads, g))
+            row0 += len(rho)
         r = np.concatenate(res) if res else np.zeros(0)
         if not jacobian:
             return r, None

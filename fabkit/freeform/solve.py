@@ -129,9 +129,11 @@ def _error(system: System, r: NDArray) -> float:
         return 0.0
     c = system.counts()
     angles = c["developability"] + c["flat_foldability"] + c["planarity"]
+    held = len(r) - c["angles"]  # fold angles at their bounds: radians, last
     head = float(np.abs(r[:angles]).max(initial=0.0))
-    tail = float(np.abs(r[angles:]).max(initial=0.0)) / system.mesh.size
-    return max(head, tail)
+    tail = float(np.abs(r[angles:held]).max(initial=0.0)) / system.mesh.size
+    bound = float(np.abs(r[held:]).max(initial=0.0))
+    return max(head, tail, bound)
 
 
 def max_residuals(system: System, x: NDArray) -> dict[str, float]:
@@ -177,6 +179,8 @@ class StepLog:
     energies: list[float] = field(default_factory=list)
     rejected: int = 0
     newton_iterations: int = 0
+    held: list[int] = field(default_factory=list)
+    """Fold-angle bounds held after each step (runs with bounds only)."""
     stopped: str = ""
     """Why the run ended before its last step ("" if it did not): no step held the constraints."""
 
@@ -223,6 +227,7 @@ def run(
     energy: Callable[[NDArray], float] | None = None,
     progress: Callable[[int, NDArray], None] | None = None,
     stop: float = 1e-9,
+    bounds: "AngleBounds | None" = None,
 ) -> tuple[NDArray[np.float64], StepLog]:
     """Drive ``x`` (N_v, 3) by ``driver`` for up to ``steps`` constrained steps.
 
@@ -231,9 +236,16 @@ def run(
     Stops early when the projected drive is below ``stop`` times the size (a
     driver at rest), or when no step holds (``log.stopped`` says why; the state is
     the last accepted one). ``progress(k, X)`` after every accepted step.
+    ``bounds`` (:class:`fabkit.freeform.bounds.AngleBounds`): fold-angle inequalities
+    kept by an active set (:func:`fabkit.freeform.bounds.bounded_step`); the start
+    must satisfy them. ``log.held`` counts the bounds held after each step.
     Returns the final positions (N_v, 3) and a :class:`StepLog`.
     """
+    from fabkit.freeform import bounds as bnd
+
     size = system.mesh.size
+    active: dict[int, float] = {}
+    current = system
     X = np.asarray(x, dtype=np.float64).reshape(-1, 3)
     log = StepLog()
     x_flat, _, _ = project(system, X.ravel(), tol)
@@ -244,11 +256,19 @@ def run(
         cap = max_move * system.mesh.edge_scale
         if moving > cap:
             dx0 = dx0 * (cap / moving)
-        free = tangent(system, x_flat, dx0.ravel()) if moving > 0 else np.zeros_like(x_flat)
+        if bounds is not None:
+            active = bnd.release(system, bounds, active, x_flat, dx0.ravel())
+            current = bnd.held(system, bounds, active)
+        free = tangent(current, x_flat, dx0.ravel()) if moving > 0 else np.zeros_like(x_flat)
         if np.linalg.norm(free.reshape(-1, 3), axis=1).max(initial=0.0) < stop * size:
             break
         try:
-            new, share, it = step(system, x_flat, dx0, tol=tol)
+            if bounds is None:
+                new, share, it = step(system, x_flat, dx0, tol=tol)
+            else:
+                new, share, it, active = bnd.bounded_step(system, bounds, x_flat, dx0, active, tol=tol)
+                current = bnd.held(system, bounds, active)
+                log.held.append(len(active))
         except NotConverged as err:  # a singular configuration ahead: keep the last good state
             log.stopped = f"stopped after {k} of {steps} steps: {err}"
             break
@@ -256,7 +276,7 @@ def run(
         log.newton_iterations += it
         log.moves.append(float(np.linalg.norm((new - x_flat).reshape(-1, 3), axis=1).max()))
         x_flat = new
-        log.residuals.append(float(np.abs(system.residual(x_flat)).max(initial=0.0)))
+        log.residuals.append(float(np.abs(current.residual(x_flat)).max(initial=0.0)))
         if energy is not None:
             log.energies.append(float(energy(x_flat.reshape(-1, 3))))
         if progress is not None:

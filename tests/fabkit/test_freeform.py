@@ -315,3 +315,56 @@ def test_mesh_target(tmp_path):
     bad.write_text("v 0 0 0\nf 1 2 3\n")
     with pytest.raises(InputError, match="line 2"):
         read_obj_mesh(str(bad))
+
+
+# ------------------------------------------------- fold-angle bounds (active set)
+def _unfold_past_flat(mesh, amount=1.0):
+    """Drive every crease against its assignment: on and on, through flat to the other sign."""
+    target = np.sign(mesh.triangulated.edges_foldAngle[mesh.crease_edges])
+
+    def drive(X):
+        _, g = fold_angles(X, mesh.crease_quads)
+        d = np.zeros_like(X)
+        np.add.at(d, mesh.crease_quads.ravel(), (-amount * target[:, None, None] * g).reshape(-1, 3))
+        return d
+
+    return drive, target
+
+
+def test_sign_bounds_keep_mountains_and_valleys():
+    """Developability alone lets a Miura sheet unfold through flat: driven 60 steps against its
+    assignment, creases flip sign. With the M/V signs as active-set inequalities (margin 0.05 rad)
+    no crease flips, the ones that reach the bound sit on it exactly, and every step keeps G."""
+    from fabkit.freeform.bounds import sign_bounds
+
+    cp = miura(rows=3, cols=3)
+    mesh = build_mesh(cp)
+    X0 = rigid.fold(cp, percent=20).final.vertices_coords
+    system = System(mesh, flat_foldable=False, planar=False)
+    drive, target = _unfold_past_flat(mesh)
+    X, log = run(system, X0, drive, steps=60, max_move=0.3)
+    rho, _ = fold_angles(X, mesh.crease_quads)
+    assert (np.sign(rho) != target).sum() > 0  # without the bounds the step flips creases
+
+    bounds = sign_bounds(mesh, margin=0.05)
+    X, log = run(system, X0, drive, steps=60, max_move=0.3, bounds=bounds)
+    rho, _ = fold_angles(X, mesh.crease_quads)
+    assert (np.sign(rho) == target).all()
+    assert (target * rho).min() >= 0.05 - 1e-10
+    assert max(log.residuals) <= 1e-10 and log.held[-1] > 0
+    on_bound = np.abs(np.abs(rho) - 0.05) < 1e-10
+    assert on_bound.sum() >= log.held[-1]
+    assert np.abs(system.residual(X.ravel())).max() <= 1e-10
+
+    # the drive reversed (fold on): the multipliers release every held bound
+    X2, log2 = run(system, X, _unfold_past_flat(mesh, -1.0)[0], steps=5, max_move=0.3, bounds=bounds)
+    assert log2.held[-1] == 0
+    rho2, _ = fold_angles(X2, mesh.crease_quads)
+    assert (target * rho2).min() > 0.05 + 1e-6
+
+
+def test_sign_bounds_refuse_a_bad_range():
+    from fabkit.freeform.bounds import sign_bounds
+
+    with pytest.raises(InputError, match="margin"):
+        sign_bounds(build_mesh(miura(rows=2, cols=2)), margin=0.5, limit=0.2)
