@@ -368,3 +368,71 @@ def test_sign_bounds_refuse_a_bad_range():
 
     with pytest.raises(InputError, match="margin"):
         sign_bounds(build_mesh(miura(rows=2, cols=2)), margin=0.5, limit=0.2)
+
+
+# ------------------------------------------------------------ examples
+def test_resch_tucks_are_glued_and_the_top_attracted():
+    """Generalized Ron Resch: the three side midpoints of each tuck triangle meet in one point
+    at every step, G holds, the top surface comes nearer the sphere; the developed pattern
+    keeps every triangle's shape (isometry of each face, folded vs developed)."""
+    from fabkit.freeform.examples import resch_design, resch_tucks, top_surface
+    from fabkit.patterns import resch
+
+    cp = resch(rows=2, cols=2)
+    tucks = resch_tucks(cp)
+    assert tucks.shape == (6, 3)
+    # a tuck's midpoints are the three valley ends of a centroid, size / (2 sqrt 3) away
+    c = cp.vertices_coords
+    for t in tucks:
+        centre = c[t].mean(axis=0)
+        assert np.allclose(np.linalg.norm(c[t] - centre, axis=1), 40.0 / (2 * np.sqrt(3)))
+    result = resch_design(cp, target="sphere:1", steps=8)
+    assert result.worst_step_residual <= 1e-10 and len(result.log.residuals) == 8
+    X = result.X
+    assert np.abs(X[tucks] - X[tucks[:, :1]]).max() <= 1e-10 * result.mesh.size
+    e = result.log.energies
+    assert e[-1] < 0.8 * e[0]
+    # the top surface is every vertex but the tucks' centres (the midpoints' centroids)
+    hidden = np.setdiff1d(np.arange(cp.num_vertices), top_surface(cp))
+    centres = c[tucks].mean(axis=1)
+    assert len(hidden) == 6
+    assert np.abs(np.sort(c[hidden], axis=0) - np.sort(centres, axis=0)).max() < 1e-9
+    faces = result.pattern.faces_vertices
+    flat = np.column_stack([result.pattern.vertices_coords, np.zeros(cp.num_vertices)])
+    for f in faces:
+        f = f[f >= 0]
+        d3 = np.linalg.norm(X[f][:, None] - X[f][None], axis=2)
+        d2 = np.linalg.norm(flat[f][:, None] - flat[f][None], axis=2)
+        assert np.abs(d3 - d2).max() < 1e-8
+
+
+def test_waterbomb_attracted_keeps_every_constraint():
+    from fabkit.freeform.examples import waterbomb_design
+    from fabkit.patterns import waterbomb
+
+    result = waterbomb_design(waterbomb(rows=2, cols=2), target="sphere:1", steps=8)
+    assert result.worst_step_residual <= 1e-10
+    assert set(result.residuals) == {"developability", "flat_foldability", "planarity"}
+    assert result.log.energies[-1] < 0.5 * result.log.energies[0]
+    assert checks.kawasaki(result.pattern, tolerance=1e-9).worst < 1e-7
+
+
+def test_crumpled_paper_keeps_its_perimeter():
+    """Random interior displacements, projected: G <= 1e-10 at every step, every boundary edge
+    at its flat length, the developed sheet's perimeter that of the square; really crumpled."""
+    from fabkit.freeform.examples import crumpled, grid_sheet
+
+    cp = grid_sheet(5, size=100.0)
+    assert cp.num_faces == 50 and len(cp.interior_vertices) == 16
+    result = crumpled(cp, steps=12, seed=1)
+    assert result.worst_step_residual <= 1e-10 and len(result.log.residuals) == 12
+    assert result.residuals["developability"] <= 1e-10
+    X = result.X
+    ev = cp.edges_vertices[cp.boundary_edges]
+    assert np.abs(np.linalg.norm(X[ev[:, 1]] - X[ev[:, 0]], axis=1) - 20.0).max() < 1e-9
+    assert result.pattern.edges_length[cp.boundary_edges].sum() == pytest.approx(400.0, abs=1e-8)
+    rho, _ = fold_angles(X, result.mesh.crease_quads)
+    assert np.abs(rho).max() > 0.2
+    # a different seed, a different crumple
+    other = crumpled(cp, steps=12, seed=2)
+    assert np.abs(other.X - X).max() > 1.0
