@@ -20,8 +20,19 @@ rigid fold of the developed pattern from the designed state (its rest state) on 
 the closure residual printed is the worst over that fold and an unfolding back to flat
 (every size).
 
+Part 3, examples (fabkit.freeform.examples): a generalized Ron Resch pattern (rows x cols
+tucks, the three midpoints of every tuck glued to one point, its top surface attracted to a
+sphere of radius 1 x the sheet's size), a waterbomb tessellation attracted to a sphere
+and to a cylinder, and crumpled paper (an n x n triangulated square, boundary edge lengths
+held, 30 random interior displacements projected onto developability). Printed: time,
+steps, the worst residual over every step, RMS distance to the target after the first
+step and at the end (share of the size), the largest glue gap (Resch) or perimeter error
+(crumpled) and the largest fold angle. ``--figures DIR`` writes each folded result as a PNG
+(fabkit.render).
+
     python benchmarks/freeform.py                        # N = 4 8 16 32
     python benchmarks/freeform.py --sizes 4 8 --steps 10
+    python benchmarks/freeform.py --skip-repair --sizes --figures /tmp/ff   # examples only
 """
 
 from __future__ import annotations
@@ -128,16 +139,65 @@ def part_design(sizes: list[int], steps: int, kinds: list[str]) -> None:
                   f"{ratio:>8.3g} {fold_res:>9.2g}" + (f"  [{note}]" if note else ""))
 
 
+def part_examples(steps: int, figures: str | None) -> None:
+    from pathlib import Path
+
+    from fabkit import render
+    from fabkit.freeform.constraints import fold_angles
+    from fabkit.freeform.examples import crumpled, grid_sheet, resch_design, resch_tucks, waterbomb_design
+    from fabkit.patterns import resch, waterbomb
+
+    print(f"\nexamples, {steps} steps (crumpled: 30)")
+    print(f"{'example':>24} {'V':>5} {'time':>7} {'steps':>5} {'worst res':>9} {'RMS0/size':>9} {'RMS/size':>9} "
+          f"{'gap/perim':>9} {'max |rho|':>9}")
+    cases = []
+    for n in (2, 3, 4):
+        cases.append((f"resch {n}x{n} sphere:1", lambda n=n: resch_design(resch(rows=n, cols=n), target="sphere:1", steps=steps), "resch", n))
+    for n in (2, 4, 6):
+        cases.append((f"waterbomb {n}x{n} sphere:1", lambda n=n: waterbomb_design(waterbomb(rows=n, cols=n), target="sphere:1", steps=steps), "wb", n))
+        cases.append((f"waterbomb {n}x{n} cyl:0.5", lambda n=n: waterbomb_design(waterbomb(rows=n, cols=n), target="cylinder:0.5", steps=steps), "wb", n))
+    for n in (5, 10, 20):
+        cases.append((f"crumpled {n}x{n}", lambda n=n: crumpled(grid_sheet(n), steps=30, seed=0), "crumple", n))
+    for name, make, kind, n in cases:
+        t0 = time.perf_counter()
+        e = make()
+        t = time.perf_counter() - t0
+        X, size = e.X, e.mesh.size
+        if kind == "resch":
+            tucks = resch_tucks(e.mesh.pattern)
+            extra = float(np.abs(X[tucks] - X[tucks[:, :1]]).max())
+        elif kind == "crumple":
+            ev = e.mesh.pattern.edges_vertices[e.mesh.pattern.boundary_edges]
+            extra = abs(float(np.linalg.norm(X[ev[:, 1]] - X[ev[:, 0]], axis=1).sum()) - float(e.mesh.pattern.edges_length[e.mesh.pattern.boundary_edges].sum()))
+        else:
+            extra = float("nan")
+        rho, _ = fold_angles(X, e.mesh.crease_quads)
+        k = max(len(e.distances), 1)
+        rms0 = np.sqrt(2 * e.log.energies[0] / k) / size if e.log.energies else float("nan")
+        rms = e.rms_distance / size if len(e.distances) else float("nan")
+        print(f"{name:>24} {len(X):>5} {t:>6.2f}s {len(e.log.residuals):>5} {e.worst_step_residual:>9.2g} {rms0:>9.3g} "
+              f"{rms:>9.3g} {extra:>9.2g} {np.degrees(np.abs(rho).max()):>8.1f}d" + (f"  [{e.log.stopped}]" if e.log.stopped else ""))
+        if figures:
+            Path(figures).mkdir(parents=True, exist_ok=True)
+            out = Path(figures) / (name.split(" ")[0] + f"_{n}" + ("_cyl" if "cyl" in name else "") + ".png")
+            render.render_folded(e.state, out, title=name)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[4, 8, 16, 32])
+    parser.add_argument("--sizes", type=int, nargs="*", default=[4, 8, 16, 32])
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--targets", nargs="+", default=["sphere", "hypar", "hyperboloid"])
     parser.add_argument("--skip-repair", action="store_true")
+    parser.add_argument("--skip-examples", action="store_true")
+    parser.add_argument("--figures", default=None, help="directory for PNGs of the examples")
     args = parser.parse_args()
     if not args.skip_repair:
         part_repair()
-    part_design(args.sizes, args.steps, args.targets)
+    if args.sizes:
+        part_design(args.sizes, args.steps, args.targets)
+    if not args.skip_examples:
+        part_examples(args.steps, args.figures)
 
 
 if __name__ == "__main__":

@@ -619,6 +619,8 @@ def freeform_command(
     fix: bool = typer.Option(False, "--fix", help="Repair a drawing that is almost foldable (rounded or jittered coordinates): the nearest exactly flat- and rigid-foldable pattern."),
     steps: int = typer.Option(20, "--steps", help="Constrained design steps toward --target / --drag."),
     percent: float = typer.Option(20.0, "--percent", help="How far the sheet is folded before the constraints are imposed, 0-100."),
+    keep_signs: Optional[float] = typer.Option(None, "--keep-signs", help="DEG: every mountain keeps a fold angle <= -DEG, every valley >= DEG, at every design step (active-set inequalities; 0: signs only)."),
+    picture: Optional[Path] = typer.Option(None, "--png", help="Also draw the designed folded state: .png (or .svg)."),
     tol: Optional[float] = _tol_option(),
 ) -> None:
     """Freeform origami (Tachi): design a folded form that stays developable, flat- and rigid-foldable.
@@ -632,6 +634,7 @@ def freeform_command(
       fabkit freeform drawing.fold --fix -o repaired.fold
       fabkit freeform miura.fold --target sphere:300 --steps 30 -o dome.fold
       fabkit freeform miura.fold --drag 12:40,30,25 -o dragged.fold
+      fabkit freeform miura.fold --target hypar:0.002 --keep-signs 1 -o saddle.fold --png saddle.png
     """
     import math
 
@@ -647,6 +650,10 @@ def freeform_command(
         raise InputError(f"must be in [0, 10000], got {steps}", where="--steps")
     if not (fix or target or drag):
         raise InputError("nothing to do: give --fix, --target SURFACE or --drag V:x,y,z")
+    if picture is not None and Path(picture).suffix.lower() not in (".png", ".svg"):
+        raise InputError(f"draws a .png or .svg, got {str(picture)!r}", where="--png")
+    if keep_signs is not None and not (math.isfinite(keep_signs) and 0.0 <= keep_signs < 180.0):
+        raise InputError(f"must be in [0, 180) degrees, got {keep_signs:g}", where="--keep-signs")
     from fabkit import freeform
 
     cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
@@ -663,10 +670,15 @@ def freeform_command(
             result = freeform.design(
                 cp, target=target, drags=drags, steps=steps, percent=percent,
                 progress=lambda k, X: report(k), where=where,
+                keep_signs=None if keep_signs is None else math.radians(keep_signs),
             )
         state, moves, residuals, distance = result.state, result.moves, result.residuals, result.rms_distance
         worst = result.worst_step_residual
     write(output, state)
+    if picture is not None:
+        from fabkit.render import render_folded
+
+        render_folded(state, picture, title=f"{Path(source).name} (freeform)")
     unit = cp.frame_unit
     parts = [
         f"max |G| {residuals.get('developability', 0.0):.2g} rad",
@@ -679,7 +691,10 @@ def freeform_command(
         parts.append(f"RMS distance to {target} {distance:.4g} {unit}")
     if target is not None or drags:
         parts.append(f"{len(result.log.residuals)} steps" + (f" ({result.log.stopped})" if result.log.stopped else ""))
-    typer.echo(f"{source}: {'repaired' if fix and not (target or drags) else 'designed'}: " + ", ".join(parts) + f" -> {output}")
+    if (target is not None or drags) and keep_signs is not None and result.log.held:
+        parts.append(f"{result.log.held[-1]} fold-angle bounds held")
+    shown = f"{output}" + (f", {picture}" if picture is not None else "")
+    typer.echo(f"{source}: {'repaired' if fix and not (target or drags) else 'designed'}: " + ", ".join(parts) + f" -> {shown}")
 
 
 # -------------------------------------------------------------------- main

@@ -11,6 +11,10 @@ and rigid-foldable; repair drawings that are almost, but not exactly, foldable.
 * :func:`repair` - an exactly flat- and rigid-foldable pattern nearest a drawing;
   :func:`develop` - the crease pattern of a designed folded state.
 * :func:`design` - start, drive and develop in one call (what ``fabkit freeform`` runs).
+* :mod:`fabkit.freeform.bounds` - fold-angle ranges and M/V signs as active-set
+  inequalities (:func:`sign_bounds`, ``run(..., bounds=)``).
+* :mod:`fabkit.freeform.examples` - generalized Ron Resch (glued tucks), waterbomb,
+  crumpled paper.
 """
 
 from fabkit.freeform.constraints import Options, System, make_options
@@ -18,6 +22,8 @@ from fabkit.freeform.mesh import FreeformMesh, build_mesh
 from fabkit.freeform.design import Design, design, parse_drag
 from fabkit.freeform.repair import Repair, align, develop, exact_start, repair, start_state
 from fabkit.freeform.targets import KINDS, Surface, parse_surface, surface_driver, surface_energy
+from fabkit.freeform.bounds import AngleBounds, bounded_step, sign_bounds
+from fabkit.freeform.examples import Example, crumpled, grid_sheet, resch_design, waterbomb_design
 from fabkit.freeform.solve import (
     NotConverged,
     StepLog,
@@ -32,6 +38,14 @@ from fabkit.freeform.solve import (
 )
 
 __all__ = [
+    "AngleBounds",
+    "sign_bounds",
+    "bounded_step",
+    "Example",
+    "resch_design",
+    "waterbomb_design",
+    "crumpled",
+    "grid_sheet",
     "FreeformMesh",
     "build_mesh",
     "Options",

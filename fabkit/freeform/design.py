@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from fabkit.errors import InputError, InvalidPattern
+from fabkit.freeform.bounds import sign_bounds
 from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import build_mesh, refuse_odd_vertices
 from fabkit.freeform.repair import START_PERCENT, develop, exact_start
@@ -92,6 +93,7 @@ def design(
     max_move: float = MAX_MOVE,
     tol: float = TOL,
     progress: Callable[[int, NDArray], None] | None = None,
+    keep_signs: float | None = None,
     where: str | None = None,
 ) -> Design:
     """Design a folded form from ``cp`` and develop it.
@@ -106,6 +108,9 @@ def design(
         max_move: largest vertex move asked per step, a share of the mean edge length.
         tol: max-norm residual kept at every step.
         progress: ``progress(k, X)`` after every step.
+        keep_signs: None, or a margin (radians, >= 0): every M crease keeps a fold angle
+            <= -margin, every V one >= margin, at every step (active-set inequalities,
+            :mod:`fabkit.freeform.bounds`).
 
     Raises:
         InvalidPattern: odd-degree vertices (no flat-foldability), a start the
@@ -134,8 +139,9 @@ def design(
     log = StepLog()
     if drivers and steps:
         energy = surface_energy(surface, attract) if surface is not None else None
+        bounds = None if keep_signs is None else sign_bounds(mesh, margin=keep_signs)
         X, log = run(system, X, sum_drivers(*drivers), steps=steps, max_move=max_move, tol=tol,
-                     energy=energy, progress=progress)
+                     energy=energy, progress=progress, bounds=bounds)
         worst = max([worst, *log.residuals])
     X = polish(system, X).reshape(-1, 3)
     developed, state = develop(mesh, X, where=where)

@@ -209,7 +209,8 @@ def crumpled(
     """Crumple ``cp`` (all triangles) with its perimeter fixed: developability at every
     interior vertex and every boundary edge at its length, driven by random
     displacements (``amplitude`` times the mean edge length per vertex, normal, a new
-    draw each step, seeded) of the interior vertices, projected.
+    draw each step, seeded) of the interior vertices, projected. A draw no halved
+    step can follow (a crease would snap through) is replaced by a new one.
 
     The start is the sheet bent slightly on a cylinder (radius twice its size) and
     projected: the flat sheet itself is a singular point of developability.
@@ -236,5 +237,19 @@ def crumpled(
         d[interior] = rng.standard_normal((len(interior), 3)) * scale
         return d
 
-    X, log = run(system, x.reshape(-1, 3), noise, steps=steps, max_move=amplitude)
+    # a draw that no step can follow (it would snap a crease through in one step) is
+    # skipped for a fresh one, up to ``steps`` times; log.rejected counts the halvings
+    X, log = x.reshape(-1, 3), StepLog()
+    skipped = 0
+    while len(log.residuals) < steps and skipped <= steps:
+        X, one = run(system, X, noise, steps=1, max_move=amplitude)
+        if one.stopped:
+            skipped += 1
+            continue
+        log.residuals += one.residuals
+        log.moves += one.moves
+        log.rejected += one.rejected
+        log.newton_iterations += one.newton_iterations
+    if len(log.residuals) < steps:
+        log.stopped = f"stopped after {len(log.residuals)} of {steps} steps: {skipped} draws could not be followed"
     return _finish(mesh, system, X, log, err, None, None, where)

@@ -436,3 +436,19 @@ def test_crumpled_paper_keeps_its_perimeter():
     # a different seed, a different crumple
     other = crumpled(cp, steps=12, seed=2)
     assert np.abs(other.X - X).max() > 1.0
+
+
+def test_cli_png_and_keep_signs(tmp_path):
+    from fabkit.io import write
+
+    src = tmp_path / "m.fold"
+    write(src, miura(rows=3, cols=3, a=10.0, b=10.0, angle=70.0))
+    out, png = tmp_path / "s.fold", tmp_path / "s.png"
+    run_ = fabkit("freeform", src, "--target", "hypar:0.01", "--steps", "3", "--keep-signs", "1", "-o", out, "--png", png)
+    assert run_.returncode == 0, run_.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.exists()
+    assert "fold-angle bounds held" in run_.stdout
+    bad = fabkit("freeform", src, "--target", "hypar:0.01", "-o", out, "--png", tmp_path / "s.gif")
+    assert bad.returncode == 2 and "--png" in bad.stderr and "Traceback" not in bad.stderr
+    bad = fabkit("freeform", src, "--target", "hypar:0.01", "-o", out, "--keep-signs", "-3")
+    assert bad.returncode == 2 and "--keep-signs" in bad.stderr
