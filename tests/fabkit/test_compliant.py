@@ -237,3 +237,17 @@ def test_square_base_at_100_percent_reaches_its_flat_folded_state() -> None:
     normals = face_normals(m.vertices_coords[-1], cp.faces_vertices)
     np.testing.assert_allclose(np.abs(normals[:, 2]), 1.0, atol=1e-6)
     assert m.report["flipped_creases"] == []
+
+
+def test_two_sheets_fold_separately_each_held_by_its_base_face() -> None:
+    a = one_crease()
+    v = np.vstack([a.vertices_coords, a.vertices_coords + [0.0, 3.0]])
+    e = np.vstack([a.edges_vertices, a.edges_vertices + a.num_vertices])
+    cp = CreasePattern(v, e, np.r_[a.edges_assignment, a.edges_assignment], np.r_[a.edges_foldAngle, a.edges_foldAngle])
+    m = fold(cp, 50.0, steps=3)
+    crease = np.flatnonzero(cp.edges_assignment == "V")
+    np.testing.assert_allclose(m.edges_foldAngle[-1, crease], np.pi / 2, atol=1e-8)
+    assert m.report["sheets"] == 2
+    # each sheet keeps one face flat where it was drawn
+    z = m.vertices_coords[-1][:, 2]
+    assert np.sum(np.abs(z[:6]) < 1e-12) >= 4 and np.sum(np.abs(z[6:]) < 1e-12) >= 4
