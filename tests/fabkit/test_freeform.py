@@ -121,6 +121,10 @@ def test_jacobian_by_finite_differences_with_every_option():
         length_edges=[0, 1],
         lengths=[10.0, 20.0],
     )
+    import dataclasses
+
+    # two fold angles held (the active bounds of fabkit.freeform.bounds)
+    opts = dataclasses.replace(opts, angle_rows=np.array([0, 3]), angle_values=np.array([0.1, -0.2]))
     system = System(mesh, opts)
     x = rigid.fold(cp, percent=40).final.vertices_coords.ravel()
     x = x + np.random.default_rng(1).normal(size=x.shape) * 2
@@ -128,7 +132,9 @@ def test_jacobian_by_finite_differences_with_every_option():
     counts = system.counts()
     assert J.shape == (sum(counts.values()), x.size) == (len(r), 3 * cp.num_vertices)
     assert counts == {"developability": 4, "flat_foldability": 4, "planarity": 9, "pins": 3, "planes": 1,
-                      "glue": 3, "mirror": 4, "lengths": 2}
+                      "glue": 3, "mirror": 4, "lengths": 2, "angles": 2}
+    rho, _ = fold_angles(x.reshape(-1, 3), mesh.crease_quads[[0, 3]])
+    assert np.allclose(r[-2:], rho - [0.1, -0.2])
     Jfd = fd_jacobian(system.residual, x)
     assert np.abs(Jfd - J.toarray()).max() < 1e-7 * max(1.0, np.abs(Jfd).max())
 
