@@ -458,3 +458,36 @@ def test_cli_png_and_keep_signs(tmp_path):
     assert bad.returncode == 2 and "--png" in bad.stderr and "Traceback" not in bad.stderr
     bad = fabkit("freeform", src, "--target", "hypar:0.01", "-o", out, "--keep-signs", "-3")
     assert bad.returncode == 2 and "--keep-signs" in bad.stderr
+
+
+# ------------------------------------------------------- edge collapse
+def _split_vertex(kinds_a, kinds_b, e=1e-4):
+    """A degree-4 vertex split in two, a = (0, 0) and b = (e, 0), joined by a short crease:
+    triangles a-b-T and b-a-Bt have area e / 2. kinds_a: (ab, aT, aL, aBt), kinds_b: (bT, bR, bBt)."""
+    xy = [[0, 0], [e, 0], [0, 1], [0, -1], [-1, 0], [1, 0]]  # a b T Bt L R
+    edges = [[0, 1], [0, 2], [0, 4], [0, 3], [1, 2], [1, 5], [1, 3], [2, 4], [4, 3], [3, 5], [5, 2]]
+    kinds = [*kinds_a, *kinds_b, "B", "B", "B", "B"]
+    return CreasePattern(np.array(xy, dtype=float), edges, kinds)
+
+
+def test_edge_collapse_keeps_maekawa_or_refuses():
+    from fabkit.freeform.collapse import collapse_degenerate
+
+    cp = _split_vertex("MMMV", "MMV")
+    assert checks.maekawa(cp).worst == 0
+    X = np.column_stack([cp.vertices_coords, np.zeros(6)])
+    out, Y, done = collapse_degenerate(cp, X, rel_area=1e-3)
+    assert done == [(0, 1)]
+    assert out.num_vertices == 5 and out.num_edges == 8 and out.num_faces == 4
+    assert list(out.interior_vertices) == [0]
+    assert sorted(out.edges_assignment[(out.edges_vertices == 0).any(axis=1)]) == ["M", "M", "M", "V"]
+    assert checks.maekawa(out).worst == 0
+    assert np.allclose(Y[0], [5e-5, 0, 0]) and np.allclose(out.vertices_coords[0], [5e-5, 0])
+    # nothing small: nothing collapsed
+    assert collapse_degenerate(out, Y, rel_area=1e-3)[2] == []
+    # a mountain and a valley would become one crease
+    with pytest.raises(InvalidPattern, match="mountain and a valley"):
+        collapse_degenerate(_split_vertex("MMMV", "MMM"), X, rel_area=1e-3)
+    # four mountains at the merged vertex: M - V = 4
+    with pytest.raises(InvalidPattern, match="M - V = 4"):
+        collapse_degenerate(_split_vertex("VMMM", "MMM"), X, rel_area=1e-3)
