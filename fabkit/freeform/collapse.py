@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fabkit.errors import InvalidPattern
-from fabkit.model import CreasePattern
+from fabkit.model import INDEXED_KEYS, CreasePattern
+from fabkit.rigid.linkage import START_KEY
 
 CREASES = ("M", "V")
 
@@ -101,8 +102,10 @@ def collapse_edge(
     m = int(new_ids[a])
     xy[m] = 0.5 * (cp.vertices_coords[a] + cp.vertices_coords[b])
     Y[m] = 0.5 * (np.asarray(X)[a] + np.asarray(X)[b])
+    # metadata indexed by vertices or edges (a rest state, frames, orders) no longer applies
+    meta = {k: v for k, v in cp.metadata.items() if k not in INDEXED_KEYS and k != START_KEY}
     out = CreasePattern(xy, np.asarray(out_edges), np.asarray(out_kinds), np.asarray(out_angles),
-                        frame_unit=cp.frame_unit, metadata=cp.metadata)
+                        frame_unit=cp.frame_unit, metadata=meta)
     for v in sorted({a, *apexes}):
         nv = int(new_ids[v])
         if nv not in set(int(w) for w in out.interior_vertices):

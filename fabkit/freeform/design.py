@@ -23,10 +23,16 @@ from fabkit.freeform.bounds import sign_bounds
 from fabkit.freeform.constraints import System
 from fabkit.freeform.mesh import build_mesh, refuse_odd_vertices
 from fabkit.freeform.repair import START_PERCENT, develop, exact_start
-from fabkit.freeform.solve import MAX_MOVE, TOL, StepLog, drag_driver, polish, run, sum_drivers
+from fabkit.freeform.collapse import collapse_degenerate
+from fabkit.freeform.solve import MAX_MOVE, TOL, NotConverged, StepLog, drag_driver, polish, project, run, sum_drivers
 from fabkit.freeform.targets import Surface, parse_surface, surface_driver, surface_energy
 from fabkit.model import CreasePattern, FoldedState, fold_percent
 from fabkit.rigid.linkage import START_KEY
+
+
+DEGENERATE_AREA = 1e-6
+"""A triangle whose folded area falls below this share of the squared mean edge length
+is degenerate: the design stops and collapses its shortest edge (keeping Maekawa)."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +48,11 @@ class Design:
         distances: (k,) distance of each attracted vertex to the target (empty without one).
         log: the steps (:class:`fabkit.freeform.solve.StepLog`).
         seconds: wall time.
+        vertex_map: (V_in,) each input vertex's id in ``pattern`` (the identity unless
+            edges were collapsed).
+        collapsed: the edges ``(a, b)`` collapsed (:mod:`fabkit.freeform.collapse`), in
+            the ids of the triangulated pattern they were collapsed in; a collapse turns
+            ``pattern`` into the triangulated sheet.
     """
 
     pattern: CreasePattern
@@ -52,6 +63,8 @@ class Design:
     distances: NDArray[np.float64]
     log: StepLog = field(default_factory=StepLog)
     seconds: float = 0.0
+    vertex_map: NDArray[np.int64] | None = None
+    collapsed: tuple[tuple[int, int], ...] = ()
 
     @property
     def max_move(self) -> float:
@@ -127,22 +140,48 @@ def design(
     x = exact_start(mesh, system, percent, tol, where)
     X = x.reshape(-1, 3)
     worst = float(np.abs(system.residual(x)).max(initial=0.0))
-    drivers = []
     surface = None
     if target is not None:
         surface = parse_surface(target, X.mean(axis=0), where="--target") if isinstance(target, str) else target
-        drivers.append(surface_driver(surface, attract))
-    if drags:
-        vs = np.array([int(v) for v, _ in drags])
-        ps = np.array([np.asarray(p, dtype=float) for _, p in drags])
-        drivers.append(drag_driver(vs, ps))
+    vertex_map = np.arange(cp.num_vertices)  # input vertex -> vertex of the current mesh
+    collapsed: list[tuple[int, int]] = []
     log = StepLog()
-    if drivers and steps:
-        energy = surface_energy(surface, attract) if surface is not None else None
+    remaining = steps if (surface is not None or drags) else 0
+    while remaining > 0:
+        drivers = []
+        chosen = None if attract is None else np.unique(vertex_map[np.asarray(attract, dtype=np.int64)])
+        if surface is not None:
+            drivers.append(surface_driver(surface, chosen))
+        if drags:
+            vs = vertex_map[np.array([int(v) for v, _ in drags])]
+            ps = np.array([np.asarray(p, dtype=float) for _, p in drags])
+            drivers.append(drag_driver(vs, ps))
+        energy = surface_energy(surface, chosen) if surface is not None else None
         bounds = None if keep_signs is None else sign_bounds(mesh, margin=keep_signs)
-        X, log = run(system, X, sum_drivers(*drivers), steps=steps, max_move=max_move, tol=tol,
-                     energy=energy, progress=progress, bounds=bounds)
-        worst = max([worst, *log.residuals])
+        X, part = run(system, X, sum_drivers(*drivers), steps=remaining, max_move=max_move, tol=tol,
+                      energy=energy, progress=progress, bounds=bounds, min_area=DEGENERATE_AREA)
+        _append(log, part)
+        worst = max([worst, *part.residuals])
+        remaining -= len(part.residuals)
+        if part.degenerate < 0:
+            break
+        # a triangle squeezed flat: collapse its shortest edge if Maekawa survives, else stop
+        try:
+            tri_cp, X2, done = collapse_degenerate(mesh.triangulated, X, rel_area=DEGENERATE_AREA, where=where)
+            new_mesh = build_mesh(tri_cp, where)
+            refuse_odd_vertices(new_mesh, where)
+            new_system = System(new_mesh)
+            x2, _, err = project(new_system, X2.ravel(), tol)
+        except (InvalidPattern, NotConverged) as err:
+            log.stopped = f"{part.stopped}; not collapsed: {err}"
+            break
+        for a, b in done:
+            vertex_map = np.where(vertex_map == b, a, vertex_map)
+            vertex_map = vertex_map - (vertex_map > b)
+        collapsed += done
+        log.stopped = ""
+        mesh, system, X = new_mesh, new_system, x2.reshape(-1, 3)
+        worst = max(worst, err)
     X = polish(system, X).reshape(-1, 3)
     developed, state = develop(mesh, X, where=where)
     # the designed form is the rest state its motions start from (fabkit.rigid.fold and
@@ -154,13 +193,25 @@ def design(
     developed = developed.with_changes(metadata=meta)
     state = FoldedState(developed, state.vertices_coords, state.edges_foldAngle,
                         float(fold_percent(state.edges_foldAngle, developed.edges_foldAngle)))
-    moves = np.linalg.norm(developed.vertices_coords - cp.vertices_coords, axis=1)
+    moves = np.linalg.norm(developed.vertices_coords[vertex_map] - cp.vertices_coords, axis=1)
     if surface is not None:
-        idx = np.arange(len(X)) if attract is None else np.asarray(attract, dtype=np.int64)
+        idx = np.arange(len(X)) if attract is None else np.unique(vertex_map[np.asarray(attract, dtype=np.int64)])
         distances = surface.distances(X[idx])
     else:
         distances = np.zeros(0)
     return Design(
         developed, state, system.families(system.residual(X.ravel())), worst, moves, distances, log,
-        time.perf_counter() - t0,
+        time.perf_counter() - t0, vertex_map, tuple(collapsed),
     )
+
+
+def _append(log: StepLog, part: StepLog) -> None:
+    """Add the steps of ``part`` to ``log`` (in place)."""
+    log.residuals += part.residuals
+    log.moves += part.moves
+    log.energies += part.energies
+    log.held += part.held
+    log.rejected += part.rejected
+    log.newton_iterations += part.newton_iterations
+    log.stopped = part.stopped
+    log.degenerate = part.degenerate

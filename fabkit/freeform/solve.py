@@ -179,6 +179,8 @@ class StepLog:
     energies: list[float] = field(default_factory=list)
     rejected: int = 0
     newton_iterations: int = 0
+    degenerate: int = -1
+    """The triangle whose area stopped the run (``run(..., min_area=)``), -1 if none."""
     held: list[int] = field(default_factory=list)
     """Fold-angle bounds held after each step (runs with bounds only)."""
     stopped: str = ""
@@ -228,6 +230,7 @@ def run(
     progress: Callable[[int, NDArray], None] | None = None,
     stop: float = 1e-9,
     bounds: "AngleBounds | None" = None,
+    min_area: float | None = None,
 ) -> tuple[NDArray[np.float64], StepLog]:
     """Drive ``x`` (N_v, 3) by ``driver`` for up to ``steps`` constrained steps.
 
@@ -239,6 +242,9 @@ def run(
     ``bounds`` (:class:`fabkit.freeform.bounds.AngleBounds`): fold-angle inequalities
     kept by an active set (:func:`fabkit.freeform.bounds.bounded_step`); the start
     must satisfy them. ``log.held`` counts the bounds held after each step.
+    ``min_area``: stop after a step that leaves a triangle's folded area below
+    ``min_area`` times the squared mean edge length (``log.degenerate`` names it;
+    :mod:`fabkit.freeform.collapse` can collapse it).
     Returns the final positions (N_v, 3) and a :class:`StepLog`.
     """
     from fabkit.freeform import bounds as bnd
@@ -281,6 +287,21 @@ def run(
             log.energies.append(float(energy(x_flat.reshape(-1, 3))))
         if progress is not None:
             progress(k + 1, x_flat.reshape(-1, 3))
+        if min_area is not None:
+            from fabkit.freeform.collapse import folded_areas
+
+            tris = system.mesh.triangles
+            areas = folded_areas(x_flat.reshape(-1, 3), tris)
+            t = int(np.argmin(areas))
+            scale = system.mesh.edge_scale**2
+            if areas[t] < min_area * scale:
+                log.degenerate = t
+                log.stopped = (
+                    f"stopped after {k + 1} of {steps} steps: triangle {t} (vertices "
+                    f"{', '.join(str(int(v)) for v in tris[t])}) is degenerate, folded area "
+                    f"{areas[t]:.3g} ({areas[t] / scale:.2g} of the mean edge length squared)"
+                )
+                break
     return x_flat.reshape(-1, 3), log
 
 

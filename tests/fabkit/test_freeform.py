@@ -491,3 +491,22 @@ def test_edge_collapse_keeps_maekawa_or_refuses():
     # four mountains at the merged vertex: M - V = 4
     with pytest.raises(InvalidPattern, match="M - V = 4"):
         collapse_degenerate(_split_vertex("VMMM", "MMM"), X, rel_area=1e-3)
+
+
+def test_design_collapses_a_squeezed_triangle_and_goes_on():
+    """Dragging interior vertex 9 of a 3 x 3 Miura onto vertex 12 (across a facet diagonal)
+    squeezes the triangles on that diagonal flat: the design collapses it (12 merges into 9)
+    and finishes its steps on the triangulated sheet, Maekawa and Kawasaki held."""
+    from fabkit.freeform.repair import exact_start
+
+    cp = miura(rows=3, cols=3, a=10.0, b=10.0, angle=70.0)
+    mesh = build_mesh(cp)
+    X = exact_start(mesh, System(mesh)).reshape(-1, 3)
+    result = design(cp, drags=[(9, X[12])], steps=40)
+    assert result.collapsed == ((9, 12),)
+    assert result.pattern.num_vertices == cp.num_vertices - 1 and result.vertex_map[12] == 9
+    assert len(result.log.residuals) == 40 and not result.log.stopped
+    assert result.worst_step_residual <= 1e-10 and max(result.residuals.values()) <= 1e-10
+    assert checks.maekawa(result.pattern).worst == 0
+    assert checks.kawasaki(result.pattern, tolerance=1e-9).worst < 1e-9
+    assert len(result.pattern.interior_vertices) == 3
