@@ -693,6 +693,9 @@ def freeform_command(
         parts.append(f"{len(result.log.residuals)} steps" + (f" ({result.log.stopped})" if result.log.stopped else ""))
     if (target is not None or drags) and keep_signs is not None and result.log.held:
         parts.append(f"{result.log.held[-1]} fold-angle bounds held")
+    if (target is not None or drags) and result.collapsed:
+        parts.append("collapsed degenerate edges " + ", ".join(f"{a}-{b}" for a, b in result.collapsed)
+                     + " (the output is the triangulated sheet, vertices renumbered)")
     shown = f"{output}" + (f", {picture}" if picture is not None else "")
     typer.echo(f"{source}: {'repaired' if fix and not (target or drags) else 'designed'}: " + ", ".join(parts) + f" -> {shown}")
 
