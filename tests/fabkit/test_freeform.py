@@ -510,3 +510,23 @@ def test_design_collapses_a_squeezed_triangle_and_goes_on():
     assert checks.maekawa(result.pattern).worst == 0
     assert checks.kawasaki(result.pattern, tolerance=1e-9).worst < 1e-9
     assert len(result.pattern.interior_vertices) == 3
+
+
+def test_design_keeps_a_fold_angle_range():
+    """A sphere fit of a 4 x 4 Miura unfolds some creases to 0.081 rad; with
+    ``keep_signs=0.1`` none goes below 0.1 rad (held at the bound), residuals kept."""
+    cp = miura(rows=4, cols=4, a=10.0, b=10.0, angle=70.0)
+    size = np.linalg.norm(np.ptp(cp.vertices_coords, axis=0))
+    target = f"sphere:{0.5 * size}"
+
+    def least(result):
+        m = build_mesh(result.pattern)
+        rho, _ = fold_angles(result.state.vertices_coords, m.crease_quads)
+        return (np.sign(result.pattern.edges_foldAngle[m.crease_edges]) * rho).min()
+
+    free = design(cp, target=target, steps=20)
+    assert least(free) < 0.09
+    kept = design(cp, target=target, steps=20, keep_signs=0.1)
+    assert least(kept) >= 0.1 - 1e-9 and kept.log.held[-1] > 0
+    assert kept.worst_step_residual <= 1e-10
+    assert kept.rms_distance < 1.5 * free.rms_distance
