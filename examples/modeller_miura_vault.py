@@ -56,7 +56,8 @@ for kind in ("M", "V"):
 dxf.add_layer("outline")
 dxf.add_shape(sketch.face.outer_wire(), layer="outline")
 dxf.write(str(out / "miura_creases.dxf"))
-print(f"miura_creases.dxf: sheet {sketch.face.area / 100:.1f} cm^2, {len(sketch.of('M'))} M, {len(sketch.of('V'))} V")
+counts = {kind: len(sketch.of(kind)) for kind in ("M", "V")}
+print(f"miura_creases.dxf: sheet {sketch.face.area / 100:.1f} cm^2, {counts['M']} M and {counts['V']} V creases")
 
 try:
     import cadquery as cq
@@ -67,5 +68,6 @@ else:
 
     wp = cq.Workplane("XY").thickOrigami(miura, thickness=4.0, percent=60.0)
     np.testing.assert_allclose([s.Volume() for s in wp.vals()], [p.volume for p in roof.plies], rtol=1e-9)
-    thick_panels.cadquery.thick_origami_assembly(miura, thickness=4.0, percent=60.0).export(str(out / "miura.glb"))
+    assembly_cq = thick_panels.cadquery.thick_origami_assembly(miura, thickness=4.0, percent=60.0)
+    assembly_cq.export(str(out / "miura.glb"))  # cadquery's own glTF exporter
     print(f"cadquery: {len(wp.vals())} solids, the same volumes; miura.glb written")

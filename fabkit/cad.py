@@ -20,6 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
         crease_sketch,
         resolve_pattern,
         show,
+        viewable,
     )
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "crease_sketch",
     "resolve_pattern",
     "show",
+    "viewable",
 ]
 
 

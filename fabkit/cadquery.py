@@ -26,7 +26,10 @@ __all__ = ["thick_origami", "thick_origami_assembly"]
 
 
 def thick_origami(self: "_cq.Workplane", *args: Any, **kwargs: Any) -> "_cq.Workplane":
-    """``Workplane.thickOrigami(pattern, thickness, percent=..., ...)``: see :func:`thick_panels.cadquery.thick_origami`."""
+    """``Workplane.thickOrigami(pattern, thickness, percent=..., ...)``.
+
+    See :func:`thick_panels.cadquery.thick_origami`.
+    """
     from thick_panels.cadquery import thick_origami as _thick_origami
 
     return _thick_origami(self, *args, **kwargs)

@@ -52,6 +52,9 @@ DEFAULT_PERCENT = 70.0
 """Percent folded when a crease pattern is given without one (flat-foldable patterns cannot
 be thick at 100 %)."""
 
+HOLE_AREA_FRACTION = 1e-9
+"""Gaps between faces with less than this share of the sheet's area are rounding, not holes."""
+
 VIEWER_HINT = "pip install 'fabkit[viewer]'"
 """How to install OCP CAD Viewer (``ocp_vscode``) for :func:`show`."""
 
@@ -78,7 +81,8 @@ def resolve_pattern(pattern: PatternLike) -> CreasePattern | Motion | FoldedStat
         path = os.fspath(pattern)
         if not Path(path).suffix:
             raise InputError(
-                f"{path!r} is neither a generator ({', '.join(GENERATORS)}) nor a file with a suffix", where=path
+                f"{path!r} is neither a generator ({', '.join(GENERATORS)}) nor a file with a suffix",
+                where=path,
             )
         from fabkit.io import read
 
@@ -161,7 +165,9 @@ def build_thick(
     source = resolve_pattern(pattern)
     if isinstance(source, FoldedState):
         if percent is not None:
-            raise InputError("a folded state is already at its percent; give a crease pattern or a motion to choose one")
+            raise InputError(
+                "a folded state is already at its percent; give a crease pattern or a motion to choose one"
+            )
         motion, state, fold_range = None, source, source
     else:
         if isinstance(source, CreasePattern):
@@ -172,9 +178,11 @@ def build_thick(
     with panel_tolerance(PANEL_TOLERANCE_MM):
         if motion is not None:
             panel_fit(motion, PANEL_TOLERANCE_MM)  # refuses panels that bend (compliant folds)
-        panel_set = build_panels(state.crease_pattern, thickness, style=style, hinge=hinge, fold_range=fold_range)
+        cp = state.crease_pattern
+        panel_set = build_panels(cp, thickness, style=style, hinge=hinge, fold_range=fold_range)
         panel_set.placements(state)  # refuses a state whose panels do not move rigidly
-    return ThickBuild(panel_set, state, motion, float("nan") if state.percent is None else float(state.percent))
+    percent_reached = float("nan") if state.percent is None else float(state.percent)
+    return ThickBuild(panel_set, state, motion, percent_reached)
 
 
 def _color(side: Side) -> Color:
@@ -248,7 +256,9 @@ class ThickOrigami(BasePartObject):
         """
         unknown = set(changes) - set(self._arguments)
         if unknown:
-            raise InputError(f"ThickOrigami has no argument {', '.join(sorted(unknown))}; use {', '.join(self._arguments)}")
+            raise InputError(
+                f"ThickOrigami has no argument {', '.join(sorted(unknown))}; use {', '.join(self._arguments)}"
+            )
         return ThickOrigami(**{**self._arguments, **changes})
 
     @property
@@ -281,9 +291,10 @@ class ThickOrigami(BasePartObject):
 
     def __repr__(self) -> str:
         ps = self.panel_set
+        folded = "percent not known" if np.isnan(self.percent) else f"{self.percent:.4g}%"
         return (
             f"ThickOrigami({len(ps.panels)} panels, {len(ps.plies)} plies, {ps.style.value}, "
-            f"t={ps.thickness:g} mm, hinge={ps.hinge:g} mm, {self.percent:.4g}%)"
+            f"t={ps.thickness:g} mm, hinge={ps.hinge:g} mm, {folded})"
         )
 
 
@@ -298,9 +309,10 @@ def thick_origami_html(build: ThickBuild, label: str = "thick origami", width: i
         render_panels(build.panel_set, build.state, png, width=width, supersample=1)
         data = base64.b64encode(png.read_bytes()).decode("ascii")
     ps = build.panel_set
+    folded = "percent not known" if np.isnan(build.percent) else f"{build.percent:.4g}% folded"
     caption = (
         f"{escape(label)}: {len(ps.panels)} panels, {len(ps.plies)} plies ({ps.style.value}), "
-        f"t = {ps.thickness:g} mm, hinge {ps.hinge:g} mm, {build.percent:.4g}% folded, "
+        f"t = {ps.thickness:g} mm, hinge {ps.hinge:g} mm, {folded}, "
         f"{ps.volumes().sum() / 1e3:.4g} cm&sup3;"
     )
     return (
@@ -355,9 +367,10 @@ def crease_sketch(pattern: PatternLike) -> CreaseSketch:
     if sheet.geom_type != "Polygon":
         pieces = len(getattr(sheet, "geoms", ()))
         raise InvalidPattern(f"the sheet is {pieces} separate pieces; a crease sketch is one face")
-    sheet = shapely.set_precision(sheet, 0.0)
     outer = _wire(np.asarray(sheet.exterior.coords))
-    holes = [_wire(np.asarray(r.coords)) for r in sheet.interiors]
+    # a hole is a hole of the faces, not a sliver that rounding left between them
+    real = [r for r in sheet.interiors if Polygon(r).area > HOLE_AREA_FRACTION * sheet.area]
+    holes = [_wire(np.asarray(r.coords)) for r in real]
     face = Face(outer, holes)
     face.label = "sheet"
     keep = np.flatnonzero(cp.edges_assignment != "B")

@@ -17,8 +17,6 @@ Needs CadQuery (``pip install 'fabkit[cadquery]'``). Patterns are anything
 
 from __future__ import annotations
 
-from typing import Any
-
 from thick_panels.brep import BOTTOM_RGB, CADQUERY_HINT, TOP_RGB
 from thick_panels.cad import PatternLike, ThickBuild, build_thick
 from thick_panels.plies import Side, Style

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from build123d import Align, Box, BuildPart, Compound, Locations, Mode
 
-from fabkit.errors import InputError, InvalidPattern
+from fabkit.errors import InfeasibleThickness, InputError, InvalidPattern
 from fabkit.model import CreasePattern
 from fabkit.patterns import miura
 from fabkit.rigid import fold
@@ -23,7 +23,7 @@ from thick_panels import build_panels
 from thick_panels.brep import BOTTOM_RGB, TOP_RGB
 from thick_panels.cad import CreaseSketch, ThickOrigami, crease_sketch, show
 from thick_panels.motions import hinge_motion, hinge_pattern
-from thick_panels.plies import BOTTOM_COLOR, TOP_COLOR, placed_vertices
+from thick_panels.plies import placed_vertices
 
 MIURA = ("miura", {"rows": 2, "cols": 2, "a": 30.0, "b": 25.0, "angle": 60.0})
 T = 3.0
@@ -96,7 +96,6 @@ def test_compound_is_a_labelled_assembly(thick, reference):
     assert comp.volume == pytest.approx(ps.volumes().sum(), rel=1e-9)
     colours = {tuple(np.round(tuple(c.color)[:3], 4)) for c in comp.children}
     assert colours == {tuple(np.round(TOP_RGB, 4)), tuple(np.round(BOTTOM_RGB, 4))}
-    assert TOP_COLOR != BOTTOM_COLOR
 
 
 def test_buildpart_add_with_align(thick, reference):
@@ -118,7 +117,9 @@ def test_buildpart_subtract_rotation_and_locations(thick, reference):
     block = (300.0, 300.0, 300.0)
     with BuildPart() as mould:
         Box(*block)
-        cut = ThickOrigami(MIURA, thickness=T, percent=70.0, align=Align.CENTER, rotation=(0, 0, 90), mode=Mode.SUBTRACT)
+        cut = ThickOrigami(
+            MIURA, thickness=T, percent=70.0, align=Align.CENTER, rotation=(0, 0, 90), mode=Mode.SUBTRACT
+        )
     assert mould.part.volume == pytest.approx(np.prod(block) - ps.volumes().sum(), rel=1e-9)
     size, turned = extents(thick.bounding_box()), extents(cut.bounding_box())
     np.testing.assert_allclose(turned, size[[1, 0, 2]], rtol=1e-9)  # a quarter turn about z swaps x and y
@@ -180,6 +181,14 @@ def test_pattern_like_forms(tmp_path, thick, reference):
         ThickOrigami(MIURA, thickness=-1.0)
 
 
+def test_too_thick_is_refused_with_the_thickness_that_works():
+    with pytest.raises(InfeasibleThickness, match="largest thickness that works") as err:
+        ThickOrigami(MIURA, thickness=40.0, percent=90.0)
+    assert 0 < err.value.max_thickness < 40.0
+    ok = ThickOrigami(MIURA, thickness=1.0, percent=90.0)
+    assert all(s.is_valid for s in ok.plies) and len(ok.plies) == 8
+
+
 # ------------------------------------------------------------ crease sketch
 def test_crease_sketch_of_a_miura(reference):
     cp = reference[0]
@@ -190,7 +199,8 @@ def test_crease_sketch_of_a_miura(reference):
     assert len(sketch.face.inner_wires()) == 0
     creases = cp.edges_assignment != "B"
     assert len(sketch.creases) == creases.sum() == 4  # 2 x 2: the four interior crease segments
-    assert [e.label for e in sketch.creases] == [f"E{i:03d}-{cp.edges_assignment[i]}" for i in np.flatnonzero(creases)]
+    expected = [f"E{i:03d}-{cp.edges_assignment[i]}" for i in np.flatnonzero(creases)]
+    assert [e.label for e in sketch.creases] == expected
     assert len(sketch.of("M")) == (cp.edges_assignment == "M").sum()
     assert len(sketch.of("V")) == (cp.edges_assignment == "V").sum()
     lengths = np.linalg.norm(np.diff(cp.vertices_coords[cp.edges_vertices[creases]], axis=1)[:, 0], axis=1)
@@ -242,7 +252,9 @@ def test_workplane_plugin_gives_the_same_solids(plugin, thick):
     assert len(solids) == 8 and all(isinstance(s, cq.Solid) for s in solids)
     np.testing.assert_allclose([s.Volume() for s in solids], [p.volume for p in thick.plies], rtol=1e-9)
     bb, ref = plugin.val().BoundingBox(), thick.plies[0].bounding_box()
-    np.testing.assert_allclose([bb.xmin, bb.ymin, bb.zmin, bb.xmax], [ref.min.X, ref.min.Y, ref.min.Z, ref.max.X], atol=1e-9)
+    np.testing.assert_allclose(
+        [bb.xmin, bb.ymin, bb.zmin, bb.xmax], [ref.min.X, ref.min.Y, ref.min.Z, ref.max.X], atol=1e-9
+    )
 
 
 def test_workplane_plugin_places_on_the_plane_and_points(plugin, thick):
@@ -252,9 +264,11 @@ def test_workplane_plugin_places_on_the_plane_and_points(plugin, thick):
     assert len(moved.vals()) == 16
     ref = thick.bounding_box()
     bb = cq.Compound.makeCompound(moved.vals()).BoundingBox()
-    np.testing.assert_allclose([bb.xmin, bb.zmin, bb.xmax], [ref.min.X, ref.min.Z + 50, ref.max.X + 300], atol=1e-9)
+    expected = [ref.min.X, ref.min.Z + 50, ref.max.X + 300]
+    np.testing.assert_allclose([bb.xmin, bb.zmin, bb.xmax], expected, atol=1e-9)
     # on the plate's top face, raised so that the lowest ply stands on it: volumes add
-    fused = cq.Workplane().box(400, 400, 10, centered=(True, True, False)).faces(">Z").workplane(offset=-ref.min.Z)
+    plate_top = cq.Workplane().box(400, 400, 10, centered=(True, True, False)).faces(">Z")
+    fused = plate_top.workplane(offset=-ref.min.Z)
     fused = fused.thickOrigami(MIURA, thickness=T, percent=70.0, combine=True)
     plate = 400 * 400 * 10
     assert fused.val().Volume() == pytest.approx(plate + thick.volume, rel=1e-9)
@@ -292,7 +306,8 @@ def test_fabkit_faces_keep_the_import_arrow():
     for name in ("cad.py", "cadquery.py"):
         modules = module_level_imports(Path(fabkit.__file__).parent / name)
         assert modules and not [m for m in modules if m.startswith("thick_panels")], (name, modules)
-    assert "thick_panels.cad" in module_level_imports(Path(__file__).parents[2] / "thick_panels" / "cadquery.py")
+    plugin_module = Path(__file__).parents[2] / "thick_panels" / "cadquery.py"
+    assert "thick_panels.cad" in module_level_imports(plugin_module)  # the real plugin: in thick_panels
 
 
 def test_fabkit_cadquery_plugin_stub(monkeypatch, thick):
