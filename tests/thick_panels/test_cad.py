@@ -181,6 +181,30 @@ def test_pattern_like_forms(tmp_path, thick, reference):
         ThickOrigami(MIURA, thickness=-1.0)
 
 
+def test_folded_file_gives_its_motion(tmp_path, reference):
+    from fabkit.io import write
+
+    motion, ps = reference[1], reference[2]
+    path = tmp_path / "folded.fold"
+    write(path, motion)
+    part = ThickOrigami(path, thickness=T)  # a folded FOLD: its motion, trimmed over all its states
+    assert part.percent == pytest.approx(70.0)
+    np.testing.assert_allclose([s.volume for s in part.plies], ps.volumes(), rtol=1e-9)
+    half = ThickOrigami(path, thickness=T, percent=35.0)  # cut at the first state at or past 35 %
+    assert 35.0 <= half.percent < 70.0 and half.volume > part.volume
+
+
+def test_bent_panels_are_refused():
+    """A state whose panel is 1 mm out of plane cannot be built from rigid plies (0.1 mm allowed)."""
+    cp = hinge_pattern(40.0, 40.0, 60.0, "V")
+    motion = hinge_motion(cp, [0.0, 0.5, 1.0])
+    coords = np.array(motion.vertices_coords)
+    coords[-1, 3, 2] += 1.0  # a corner of the right panel lifted: the panel bends
+    bent = type(motion)(cp, coords, motion.edges_foldAngle, motion.percents)
+    with pytest.raises(InvalidPattern, match=r"panel P00\d is .* mm from its best rigid placement"):
+        ThickOrigami(bent, thickness=T)
+
+
 def test_too_thick_is_refused_with_the_thickness_that_works():
     with pytest.raises(InfeasibleThickness, match="largest thickness that works") as err:
         ThickOrigami(MIURA, thickness=40.0, percent=90.0)
@@ -308,6 +332,16 @@ def test_fabkit_faces_keep_the_import_arrow():
         assert modules and not [m for m in modules if m.startswith("thick_panels")], (name, modules)
     plugin_module = Path(__file__).parents[2] / "thick_panels" / "cadquery.py"
     assert "thick_panels.cad" in module_level_imports(plugin_module)  # the real plugin: in thick_panels
+
+
+def test_fabkit_cad_names_are_thick_panels_cad():
+    import fabkit.cad
+    import thick_panels.cad
+
+    assert fabkit.cad.ThickOrigami is ThickOrigami and fabkit.cad.crease_sketch is crease_sketch
+    assert set(fabkit.cad.__all__) <= set(thick_panels.cad.__all__) and "ThickOrigami" in dir(fabkit.cad)
+    with pytest.raises(AttributeError, match="no attribute 'Vault'"):
+        fabkit.cad.Vault  # noqa: B018
 
 
 def test_fabkit_cadquery_plugin_stub(monkeypatch, thick):
