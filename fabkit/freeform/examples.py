@@ -34,6 +34,14 @@ from fabkit.freeform.targets import Surface, parse_surface, surface_driver, surf
 from fabkit.model import CreasePattern, FoldedState
 
 
+MODES = 6
+"""Plane waves in one random displacement field of :func:`crumpled`."""
+
+MIN_AREA = 0.02
+"""Smallest folded triangle area :func:`crumpled` accepts, a share of the squared mean
+edge length (a flat right triangle of the grid: 0.5 / (1 + 1 + 2) ~ 0.29)."""
+
+
 @dataclass(frozen=True)
 class Example:
     """Outcome of an example design.
@@ -207,10 +215,13 @@ def crumpled(
     where: str | None = None,
 ) -> Example:
     """Crumple ``cp`` (all triangles) with its perimeter fixed: developability at every
-    interior vertex and every boundary edge at its length, driven by random
-    displacements (``amplitude`` times the mean edge length per vertex, normal, a new
-    draw each step, seeded) of the interior vertices, projected. A draw no halved
-    step can follow (a crease would snap through) is replaced by a new one.
+    interior vertex and every boundary edge at its length, driven by random smooth
+    displacements of the interior vertices (:data:`MODES` plane waves of random
+    direction, wavelength and phase, a new draw each step, seeded; the largest
+    vertex displacement ``amplitude`` times the mean edge length), projected. A draw no halved
+    step can follow (a crease would snap through), or whose step leaves a triangle
+    below :data:`MIN_AREA` (developability leaves interior lengths free), is replaced by
+    a new one.
 
     The start is the sheet bent slightly on a cylinder (radius twice its size) and
     projected: the flat sheet itself is a singular point of developability.
@@ -232,20 +243,31 @@ def crumpled(
     rng = np.random.default_rng(seed)
     scale = amplitude * mesh.edge_scale
 
+    flat = tri.vertices_coords[interior]
+    span = mesh.size
+
     def noise(X: NDArray) -> NDArray:
+        # a smooth random field: MODES plane waves, wavelengths from 1/2 the sheet's size
+        # down to 3 mean edge lengths, random directions and phases, 3D amplitudes
+        k = rng.uniform(2.0, max(2.0, span / (3.0 * mesh.edge_scale)), MODES) * 2 * np.pi / span
+        theta = rng.uniform(0, 2 * np.pi, MODES)
+        phase = rng.uniform(0, 2 * np.pi, MODES)
+        waves = np.sin(flat @ (np.column_stack([np.cos(theta), np.sin(theta)]) * k[:, None]).T + phase)
+        field = waves @ rng.standard_normal((MODES, 3))
         d = np.zeros_like(X)
-        d[interior] = rng.standard_normal((len(interior), 3)) * scale
+        d[interior] = field * (scale / max(float(np.abs(field).max()), 1e-300))
         return d
 
-    # a draw that no step can follow (it would snap a crease through in one step) is
-    # skipped for a fresh one, up to ``steps`` times; log.rejected counts the halvings
+    # a draw that no step can follow (it would snap a crease through in one step), or
+    # whose step squeezes a triangle, is skipped for a fresh one, up to ``steps`` times
     X, log = x.reshape(-1, 3), StepLog()
     skipped = 0
     while len(log.residuals) < steps and skipped <= steps:
-        X, one = run(system, X, noise, steps=1, max_move=amplitude)
-        if one.stopped:
+        Y, one = run(system, X, noise, steps=1, max_move=amplitude, min_area=MIN_AREA)
+        if one.stopped:  # no step held, or a triangle squeezed: back, and a new draw
             skipped += 1
             continue
+        X = Y
         log.residuals += one.residuals
         log.moves += one.moves
         log.rejected += one.rejected

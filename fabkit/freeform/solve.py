@@ -15,7 +15,7 @@ the corrector fails or moves a vertex by more than the step itself asked for.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -25,6 +25,9 @@ from numpy.typing import NDArray
 from fabkit.errors import FabkitError
 from fabkit.freeform.constraints import System
 from fabkit.rigid.solve import GramSolver
+
+if TYPE_CHECKING:  # bounds imports this module
+    from fabkit.freeform.bounds import AngleBounds
 
 Driver = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 """``driver(X) -> dX0``: positions (N_v, 3) to the displacement (N_v, 3) it asks for."""
@@ -229,7 +232,7 @@ def run(
     energy: Callable[[NDArray], float] | None = None,
     progress: Callable[[int, NDArray], None] | None = None,
     stop: float = 1e-9,
-    bounds: "AngleBounds | None" = None,
+    bounds: AngleBounds | None = None,
     min_area: float | None = None,
 ) -> tuple[NDArray[np.float64], StepLog]:
     """Drive ``x`` (N_v, 3) by ``driver`` for up to ``steps`` constrained steps.
