@@ -48,12 +48,15 @@ MAX_LOAD = 1.25
 """Largest load fraction (rest angles stay within +-pi)."""
 
 MAX_LOAD_UPDATES = 30
-CG_TOLERANCE = 1e-6
-CG_ITERATIONS = 0
-"""Preconditioned CG on a Newton system: relative residual, and iterations before a fresh LU
-(0: off). Measured on Miura-ori sheets (benchmarks/compliant.py): the LU of a nearby state
-preconditions poorly (membrane stiffness 1e5 times the hinges'); with 12 iterations about a
-third of the Newton systems were solved by CG, for ten CG iterations per factorization saved."""
+
+CHORD_RATE = 0.25
+"""Chord (modified Newton) steps reuse the last factorisation while each Newton decrement is
+below this fraction of the last one (and the full step is accepted); otherwise the Hessian
+at the current state is assembled and factorised afresh."""
+
+CHORD_STRICTER = 1e-2
+"""A chord step ends a solve at this fraction of ``DECREMENT_TOLERANCE``: its decrement (of a
+kept, older Hessian) converges linearly and only estimates the true one."""
 
 SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 """SuperLU in symmetric mode (minimum degree on A^T + A, diagonal pivots): half the fill of COLAMD here."""
@@ -97,44 +100,84 @@ class Newton:
 
 
 class Factor:
-    """The last sparse LU of a (shifted) Hessian, kept as a preconditioner across Newton
-    iterations and load steps; ``factorizations`` and ``cg_iterations`` count the work."""
+    """The last sparse LU of a (shifted) Hessian, reused across Newton iterations and load
+    steps (chord steps), with the fill-reducing ordering of the model's fixed sparsity
+    pattern computed once; ``factorizations``, ``chord_steps`` and ``cg_iterations`` count the work.
+
+    The ordering: SuperLU's minimum degree on A^T + A of the first Hessian, kept as a
+    symmetric permutation ``perm`` (n,); later Hessians (same pattern, the model's CSC
+    pattern) are permuted by a precomputed gather of their data array (``gather``) and
+    factorised with the natural ordering, so no ordering is recomputed.
+    """
 
     def __init__(self) -> None:
         self.lu: spla.SuperLU | None = None
         self.factorizations = 0
         self.cg_iterations = 0
+        self.chord_steps = 0
+        self.perm: NDArray[np.int64] | None = None
+        self.gather: NDArray[np.int64] | None = None
+        self.indices: NDArray | None = None
+        self.indptr: NDArray | None = None
+        self.diagonal: NDArray[np.int64] | None = None
+        self.nnz = -1
+
+    def _setup(self, H: sp.csc_matrix) -> None:
+        """The ordering of H's pattern and the gather that permutes a same-pattern matrix's data."""
+        n = H.shape[0]
+        probe = sp.csc_matrix((np.ones(H.nnz), H.indices, H.indptr), shape=H.shape)
+        probe = probe + sp.identity(n, format="csc") * (n + 1.0)  # nonsingular, same pattern plus diagonal
+        perm_c = spla.splu(probe.tocsc(), **SPLU_OPTIONS).perm_c
+        self.perm = np.argsort(perm_c)
+        self.nnz = H.nnz
+        # a matrix whose data are 1 + the index of each entry of H's data (and 0 on a missing diagonal)
+        tagged = sp.csc_matrix((np.arange(1, H.nnz + 1, dtype=np.float64), H.indices, H.indptr), shape=H.shape)
+        tagged = tagged + sp.csc_matrix(sp.identity(n) * 0.0)
+        tagged = tagged.tocsc()[self.perm][:, self.perm].tocsc()
+        tagged.sort_indices()
+        self.indices, self.indptr = tagged.indices.copy(), tagged.indptr.copy()
+        self.gather = np.rint(tagged.data).astype(np.int64) - 1  # -1: an entry not in H (none when H has its diagonal)
+        rows = tagged.indices
+        cols = np.repeat(np.arange(n), np.diff(tagged.indptr))
+        diag = np.full(n, -1, dtype=np.int64)
+        on = rows == cols
+        diag[cols[on]] = np.flatnonzero(on)
+        self.diagonal = diag
+
+    def factor(self, H: sp.csc_matrix, shift: float) -> spla.SuperLU:
+        """A sparse LU of P (H + shift I) P^T (raises RuntimeError when singular)."""
+        if self.perm is None or H.nnz != self.nnz or not H.has_sorted_indices:
+            self._setup(H)
+        data = np.where(self.gather >= 0, H.data[np.maximum(self.gather, 0)], 0.0)
+        if shift:
+            if (self.diagonal < 0).any():
+                raise RuntimeError("the Hessian pattern has no diagonal entry to shift")
+            data[self.diagonal] += shift
+        A = sp.csc_matrix((data, self.indices, self.indptr), shape=H.shape)
+        lu = spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        self.factorizations += 1
+        return lu
+
+    def solve(self, lu: spla.SuperLU, b: NDArray) -> NDArray:
+        """(H + shift I)^-1 b from a factor of the permuted matrix."""
+        out = np.empty_like(b)
+        out[self.perm] = lu.solve(b[self.perm])
+        return out
 
 
 def _direction(H: sp.csc_matrix, g: NDArray, factor: Factor, mu: float) -> tuple[NDArray | None, float]:
-    """A descent direction -(H + shift I)^-1 g and the shift used.
+    """A descent direction -(H + shift I)^-1 g from a fresh LU (kept in ``factor``), and the shift.
 
-    First conjugate gradients preconditioned by the kept LU (a Hessian of a nearby
-    state: a few iterations); when they do not converge within ``CG_ITERATIONS`` or
-    give no descent direction, a fresh LU of H + shift I, the shift growing tenfold
-    from ``mu`` (or 1e-10 of the mean diagonal) until the direction descends.
+    The shift grows tenfold from ``mu`` (or 1e-10 of the mean diagonal) until the
+    direction descends (H not positive definite enough).
     """
     n = len(g)
-    if CG_ITERATIONS > 0 and factor.lu is not None and mu == 0.0:
-        lu = factor.lu
-        count = [0]
-
-        def counted(_: NDArray) -> None:
-            count[0] += 1
-
-        M = spla.LinearOperator((n, n), matvec=lu.solve, dtype=np.float64)
-        d, info = spla.cg(H, -g, rtol=CG_TOLERANCE, maxiter=CG_ITERATIONS, M=M, callback=counted)
-        factor.cg_iterations += count[0]
-        if info == 0 and np.isfinite(d).all() and float(g @ d) < 0:
-            return d, 0.0
     base = float(np.abs(H.diagonal()).mean()) if n else 1.0
     shift = mu
     for _ in range(12):
-        A = H + sp.identity(n, format="csc") * shift if shift > 0 else H
         try:
-            lu = spla.splu(A.tocsc(), **SPLU_OPTIONS)
-            factor.factorizations += 1
-            cand = -lu.solve(g)
+            lu = factor.factor(H, shift)
+            cand = -factor.solve(lu, g)
         except RuntimeError:
             cand = None
         if cand is not None and np.isfinite(cand).all() and float(g @ cand) < 0:
@@ -146,30 +189,54 @@ def _direction(H: sp.csc_matrix, g: NDArray, factor: Factor, mu: float) -> tuple
 
 def _newton(
     model: BarHinge, x: NDArray, load: Load, reference: NDArray, settings: Newton, scale: float,
-    factor: Factor | None = None,
+    factor: Factor | None = None, chord_first: bool = False,
 ) -> tuple[NDArray, NDArray, int, list[float], bool]:
-    """Minimise the energy from x (V, 3). Returns x, unwrapped angles, iterations, energies, converged."""
+    """Minimise the energy from x (V, 3). Returns x, unwrapped angles, iterations, energies, converged.
+
+    Each iteration first tries a chord step: the direction from the kept factorisation
+    (of a Hessian at an earlier state, possibly of the last load step), which costs one
+    triangular solve and no Hessian. It is used while it converges fast (full step
+    accepted, decrement below ``CHORD_RATE`` of the last); otherwise the Hessian at x is
+    assembled and factorised (a Newton step). Every step passes the same line search.
+    ``chord_first``: try the kept factor at x too (x is an equilibrium of a nearby load,
+    the kept factor its Hessian's); from a predicted state it fails (the membrane strain
+    of the extrapolation changes the Hessian's soft modes), so it is not tried there.
+    """
     free = model.free_dofs
     factor = factor or Factor()
     energies: list[float] = []
-    e, g, H = energy_parts(model, x, load, reference)
+    e, g, H = energy_parts(model, x, load, reference, hessian=False)
     energies.append(e)
     force_unit = float(model.hinge_stiffness.max(initial=1.0)) / max(scale, 1e-300)
     converged = False
     mu = 0.0
     e_ref = 0.5 * float(np.sum(model.hinge_stiffness * load.rest**2)) + 1e-300
-    for it in range(1, settings.max_iterations + 1):
+    last_decrement = np.inf
+    chord_ok = chord_first
+    it = 0
+    while it < settings.max_iterations:
+        it += 1
         allowed = max(_limits(model, reference), LIMIT_SLACK) if settings.keep_signs else np.inf
-        d, shift = _direction(H, g, factor, mu)
-        mu = 0.0 if shift == mu else shift * 0.1
+        chord = False
+        d = None
+        if chord_ok and factor.lu is not None:
+            cand = -factor.solve(factor.lu, g)
+            dec = -0.5 * float(g @ cand)
+            if np.isfinite(cand).all() and dec > 0 and dec <= CHORD_RATE * last_decrement:
+                d, chord = cand, True
         if d is None:
-            break
+            if H is None:
+                e, g, H = energy_parts(model, x, load, reference)
+            d, shift = _direction(H, g, factor, mu)
+            mu = 0.0 if shift == mu else shift * 0.1
+            if d is None:
+                break
         # line search (Armijo), with at most a quarter turn of any hinge per iteration
         slope = float(g @ d)
         alpha = 1.0
         dx = np.zeros(3 * model.num_vertices)
         accepted = False
-        for _ in range(40):
+        for _ in range(40 if not chord else 1):
             dx[free] = alpha * d
             y = x + dx.reshape(-1, 3)
             rho = unwrapped_angles(model, y, reference)
@@ -179,18 +246,26 @@ def _newton(
                     accepted = True
                     break
             alpha *= 0.5
+        if chord and not accepted:
+            # the kept factor no longer describes the energy here: a Newton step instead
+            chord_ok = False
+            it -= 1
+            continue
         if not accepted:
             # no decrease left to find: the energy is flat to rounding here
             converged = np.abs(d).max(initial=0.0) <= 1e-6 * scale
             break
+        factor.chord_steps += chord
+        last_decrement = -0.5 * slope if alpha == 1.0 else np.inf
+        chord_ok = True
         x = y
         reference = rho
-        if alpha == 1.0 and -0.5 * slope <= DECREMENT_TOLERANCE * e_ref:
+        if alpha == 1.0 and -0.5 * slope <= DECREMENT_TOLERANCE * e_ref * (CHORD_STRICTER if chord else 1.0):
             # Newton decrement at rounding level: this full step was the last useful one
             energies.append(ey)
             converged = True
             break
-        e, g, H = energy_parts(model, x, load, reference)
+        e, g, H = energy_parts(model, x, load, reference, hessian=False)
         drop = energies[-1] - e
         energies.append(e)
         if drop <= 1e-14 * max(abs(e), 1e-300):
@@ -309,6 +384,7 @@ def solve_steps(
     if stats is not None:
         stats["factorizations"] = stats.get("factorizations", 0) + factor.factorizations
         stats["cg_iterations"] = stats.get("cg_iterations", 0) + factor.cg_iterations
+        stats["chord_steps"] = stats.get("chord_steps", 0) + factor.chord_steps
     return out_x, out_rho, records
 
 
@@ -350,10 +426,10 @@ def _load_for_percent(
     target = model.hinge_target
     iterations, energies = 0, []
     history: list[tuple[float, float]] = []
-    for _ in range(MAX_LOAD_UPDATES):
+    for update in range(MAX_LOAD_UPDATES):
         lam = float(np.clip(lam, 1e-6, MAX_LOAD))
         rest = np.clip(target * lam, -np.pi, np.pi)
-        x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale, factor)
+        x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale, factor, update > 0)
         iterations += it
         energies.append(es)
         reached = float((reference[creases] / target[creases]).max())
