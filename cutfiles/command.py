@@ -11,6 +11,8 @@ import os
 import re
 from typing import Iterator, Union
 
+import numpy as np
+
 from fabkit.errors import InputError
 
 PathLike = Union[str, os.PathLike]
@@ -40,13 +42,18 @@ def cut_command(
     style: str | None = None,
     materials_file: PathLike | None = None,
     previews: bool = True,
+    panel_tol: float | None = None,
 ) -> Iterator[str]:
     """Run ``fabkit cut``; yields progress lines.
 
     ``thickness`` overrides the material's stock thickness; ``style`` its
     hinge style (``parts``, ``score``, ``vgroove``). Laminated builds fold the
     pattern to ``percent`` and trim two plies per panel for that fold range;
-    V-grooves are sized for it; score lines need no folding.
+    V-grooves are sized for it; score lines need no folding. A folded FOLD
+    from the compliant solver is accepted when every panel lies within
+    ``panel_tol`` mm (default :data:`thick_panels.panels.PANEL_TOLERANCE_MM`)
+    of its best rigid placement, as in ``fabkit panels``; beyond it the run is
+    refused, naming the panel and its residual.
     """
     from cutfiles.layout import STYLES, layout_parts, layout_single_sheet
     from cutfiles.materials import get_material
@@ -54,7 +61,11 @@ def cut_command(
     from cutfiles.writers import output_base, output_paths, write_cut_files
     from fabkit.io.atomic import distinct_outputs
     from fabkit.io import read
+    from thick_panels.panels import PANEL_TOLERANCE_MM
 
+    tol_mm = PANEL_TOLERANCE_MM if panel_tol is None else float(panel_tol)
+    if not (np.isfinite(tol_mm) and tol_mm >= 0):
+        raise InputError(f"must be a non-negative number of mm, got {tol_mm:g}", where="--panel-tol")
     mat = get_material(material, materials_file, thickness=thickness)
     size = parse_sheet(sheet) if isinstance(sheet, str) else tuple(map(float, sheet))
     style = style or mat.style
@@ -67,18 +78,22 @@ def cut_command(
         layout = layout_single_sheet(cp, mat, size, style="score", kerf=kerf)
     else:
         from thick_panels import build_panels, fold_ranges
-        from thick_panels.command import motion_to_percent
+        from thick_panels.command import motion_to_percent, panel_fit
+        from thick_panels.panels import panel_tolerance
 
         motion = motion_to_percent(data, percent)
         cp = motion.crease_pattern
-        yield f"fold: {len(motion.percents)} states up to {float(motion.percents[-1]):.1f}%"
-        if style == "vgroove":
-            reach = fold_ranges(cp, motion).max(axis=1)
-            layout = layout_single_sheet(cp, mat, size, fold_angles=reach, style="vgroove", kerf=kerf)
-        else:
-            panels = build_panels(cp, mat.thickness, style="two-ply", hinge=mat.hinge_thickness, fold_range=motion)
-            yield f"panels: {len(panels.panels)} panels, {len(panels.plies)} plies, t = {mat.thickness:g} mm"
-            layout = layout_parts(parts_from_panels(panels), mat, size, kerf=kerf, crease_pattern=cp)
+        worst = panel_fit(motion, tol_mm)  # refuses a panel bent beyond the tolerance, naming it
+        yield f"fold: {len(motion.percents)} states up to {float(motion.percents[-1]):.1f}%" + (
+            "" if worst is None else f"; panels within {float(worst.max()):.3g} mm of rigid (--panel-tol {tol_mm:g})")
+        with panel_tolerance(tol_mm):
+            if style == "vgroove":
+                reach = fold_ranges(cp, motion).max(axis=1)
+                layout = layout_single_sheet(cp, mat, size, fold_angles=reach, style="vgroove", kerf=kerf)
+            else:
+                panels = build_panels(cp, mat.thickness, style="two-ply", hinge=mat.hinge_thickness, fold_range=motion)
+                yield f"panels: {len(panels.panels)} panels, {len(panels.plies)} plies, t = {mat.thickness:g} mm"
+                layout = layout_parts(parts_from_panels(panels), mat, size, kerf=kerf, crease_pattern=cp)
     use = ", ".join(f"{s.utilisation:.1%}" for s in layout.sheets)
     yield f"nest: {len(layout.parts)} part(s) on {len(layout.sheets)} sheet(s) of {size[0]:g} x {size[1]:g} mm ({use})"
     planned = output_paths(layout, out)  # refuses names that collide

@@ -522,6 +522,7 @@ def cut(
     style: Optional[str] = typer.Option(None, "--style", help="parts, score or vgroove [default: by the material's hinge type]."),
     materials: Optional[Path] = typer.Option(None, "--materials", help="TOML file adding or overriding material presets."),
     previews: bool = typer.Option(True, "--previews/--no-previews", help="Also write SVG/PNG previews and the assembly map."),
+    panel_tol: float = typer.Option(0.1, "--panel-tol", help="Largest distance, mm, of a panel's folded vertices from its best rigid placement (a compliant fold's panels bend a little); beyond it the run is refused, naming the panel."),
 ) -> None:
     """DXF cut sheets (R2010, mm) for a laser cutter or CNC router, nested onto stock sheets.
 
@@ -553,6 +554,7 @@ def cut(
         style=style,
         materials_file=materials,
         previews=previews,
+        panel_tol=panel_tol,
     ):
         typer.echo(line)
 
