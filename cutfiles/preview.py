@@ -66,7 +66,7 @@ def render_sheet(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None 
                 verts.append(np.vstack([p.points, p.points[:1]]))
                 codes.append([MplPath.MOVETO] + [MplPath.LINETO] * (len(p.points) - 1) + [MplPath.CLOSEPOLY])
             compound = MplPath(np.vstack(verts), np.concatenate(codes))
-            ax.add_patch(PathPatch(compound, facecolor=color, edgecolor="none", linewidth=0))
+            ax.add_artist(PathPatch(compound, facecolor=color, edgecolor="none", linewidth=0))  # no autoscale walk
         for kind in ("", "M", "V", "U"):
             lines = [p.flattened() for p in paths if p.kind == kind]
             if lines:
