@@ -19,19 +19,23 @@ Typical use::
     write_result("out.fold", result)
 
 For interactive use, :class:`SoftFolder` prepares a map once and folds it
-again for new magnitudes in milliseconds.
+again for new magnitudes in milliseconds; :class:`SoftFoldSession` keeps
+its factorizations and pair rotations for slider-speed changes of one hint.
 """
 
 from fabkit.softfold.foldmap import FoldHint, FoldMap, Pin, Stitch, fold_map_dict, parse_fold_map, read_fold_map
 from fabkit.softfold.operations import fold_difference, fold_points, fold_sum
 from fabkit.softfold.pipeline import SoftFolder, SoftFoldResult, edge_fold_angles, softfold, write_report, write_result
 from fabkit.softfold.post import SurfaceMeasures
+from fabkit.softfold.session import SoftFoldSession, SoftFoldState
 
 __all__ = [
     "FoldHint",
     "FoldMap",
     "Pin",
     "SoftFoldResult",
+    "SoftFoldSession",
+    "SoftFoldState",
     "SoftFolder",
     "Stitch",
     "SurfaceMeasures",
