@@ -16,6 +16,7 @@ from typing import Mapping, Union
 import numpy as np
 
 from cutfiles.layout import CutLayout, Sheet
+from cutfiles.marks import CAP_HEIGHT, text_outlines
 from cutfiles.writers import layer_colors, preview_rgb
 from fabkit.io.atomic import atomic_path
 
@@ -23,6 +24,7 @@ PathLike = Union[str, os.PathLike]
 
 _WIDTHS = {"CUT_OUTER": 0.7, "CUT_INNER": 0.7, "HINGE_LAYER": 0.8, "SCORE": 0.7, "VGROOVE": 0.6,
            "ENGRAVE": 0.4, "LABEL": 0.35}
+_LINE_PITCH = 1.2  # line spacing of a label of several lines, em (matplotlib's)
 _DASHES = {"M": (0, (6, 3)), "V": (0, (6, 2, 1.5, 2))}
 
 
@@ -32,11 +34,28 @@ def _figure(width_in: float, height_in: float):
     return Figure(figsize=(width_in, height_in), facecolor="white")
 
 
+def _filled(rings: list[np.ndarray], color: str):
+    """One patch of closed rings (K_i, 2) filled by the non-zero rule (holes of letters stay open).
+
+    Added with ``ax.add_artist``: ``add_patch`` would walk every Bezier segment to autoscale
+    (23 s for the glyphs of 1,000 parts), and the limits are set by hand anyway.
+    """
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MplPath
+
+    sizes = np.array([len(r) for r in rings])
+    verts = np.vstack([np.vstack([r, r[:1]]) for r in rings])
+    codes = np.full(len(verts), MplPath.LINETO, dtype=MplPath.code_type)
+    starts = np.concatenate([[0], np.cumsum(sizes + 1)[:-1]])
+    codes[starts] = MplPath.MOVETO
+    codes[starts + sizes] = MplPath.CLOSEPOLY
+    return PathPatch(MplPath(verts, codes), facecolor=color, edgecolor="none", linewidth=0)
+
+
 def render_sheet(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None = None, *, dpi: int = 150) -> FilePath:
     """A PNG preview of one sheet, written atomically."""
     from matplotlib.collections import LineCollection
-    from matplotlib.patches import PathPatch, Rectangle
-    from matplotlib.path import Path as MplPath
+    from matplotlib.patches import Rectangle
 
     aci = layer_colors(colors)
     w, h = sheet.size
@@ -59,14 +78,9 @@ def render_sheet(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None 
         if not paths:
             continue
         color = preview_rgb(aci[layer])
-        text = [p for p in paths if p.kind == "text"]
-        if text:  # glyph outlines, filled with the non-zero rule (holes of letters stay open)
-            verts, codes = [], []
-            for p in text:
-                verts.append(np.vstack([p.points, p.points[:1]]))
-                codes.append([MplPath.MOVETO] + [MplPath.LINETO] * (len(p.points) - 1) + [MplPath.CLOSEPOLY])
-            compound = MplPath(np.vstack(verts), np.concatenate(codes))
-            ax.add_artist(PathPatch(compound, facecolor=color, edgecolor="none", linewidth=0))  # no autoscale walk
+        text = [p.points for p in paths if p.kind == "text"]
+        if text:
+            ax.add_artist(_filled(text, color))
         for kind in ("", "M", "V", "U"):
             lines = [p.flattened() for p in paths if p.kind == kind]
             if lines:
@@ -117,9 +131,15 @@ def render_assembly_map(layout: CutLayout, png: PathLike, pdf: PathLike | None =
         sel = cp.edges_assignment == kind
         if sel.any():
             ax.add_collection(LineCollection(xy[cp.edges_vertices[sel]], colors=color, linestyles=ls, linewidths=lw))
-    labels = _panel_labels(layout)
-    for (cx, cy), text, size in labels:
-        ax.text(cx, cy, text, ha="center", va="center", fontsize=max(3.0, size * 72 * scale), color="#222222")
+    rings = []  # the labels as glyph outlines, one patch (a text artist each took 4 s for 1,000 parts)
+    for centre, text, size in _panel_labels(layout):
+        em = max(3.0 / (72 * scale), size)  # mm; as a font size, at least 3 pt
+        lines = text.split("\n")
+        for i, line in enumerate(lines):
+            at = np.asarray(centre) + (0.0, ((len(lines) - 1) / 2 - i) * _LINE_PITCH * em)
+            rings += text_outlines(line, CAP_HEIGHT * em, at)
+    if rings:
+        ax.add_artist(_filled(rings, "#222222"))
     title = ("Assembly map: part ids at panel centres (valley side up)"
              if layout.style == "parts" else f"Assembly map: {layout.style} sheet (valley side up)")
     font = 0.02 * max(w, h) * 72 * scale

@@ -308,6 +308,8 @@ def svg_text(sheet: Sheet, colors: Mapping[str, int] | None = None, stroke: floa
 def _svg_d(p: Path) -> str:
     pts = p.points
     n = len(pts)
+    if p.bulges is None or not np.any(p.bulges):  # straight segments, formatted in one call
+        return "M" + " L".join(["%.4f,%.4f"] * n) % tuple(pts.ravel().tolist()) + (" Z" if p.closed else "")
     parts = [f"M{pts[0, 0]:.4f},{pts[0, 1]:.4f}"]
     for i in range(n if p.closed else n - 1):
         b = pts[(i + 1) % n]
