@@ -6,7 +6,10 @@ of vertices, and prints our pre-processing (meshing, node graph, the
 factorizations, hint supports), fold-field and global-folding times beside
 the paper's, with the ratios (paper / ours: above 1 is faster). Each time is
 the median of several runs. Then the time of a re-solve after a magnitude
-change (fold field and global folding, warm-started frames).
+change (fold field and global folding, warm-started frames), and the
+re-solves of a :class:`~fabkit.softfold.SoftFoldSession` (a slider): one
+fold's magnitude, every fold's, one fold's sharpness (best of several, wall
+and process CPU time; aim: under 16 ms, one 60 Hz frame).
 
 Part 2 grows a water-bomb sheet with soft and sharp folds from 2,000 to
 100,000 vertices and fits the growth exponent of each stage (least squares
@@ -14,6 +17,7 @@ of log t against log V; 1 is linear).
 
     python benchmarks/softfold.py            # both parts
     python benchmarks/softfold.py --quick    # part 1 and part 2 up to 25,000 vertices
+    python benchmarks/softfold.py --table    # part 1 only
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import time
 
 import numpy as np
 
-from fabkit.softfold import FoldHint, FoldMap, SoftFolder
+from fabkit.softfold import FoldHint, FoldMap, SoftFolder, SoftFoldSession
 
 # figure: (#V, #F, #CV, pre-processing ms, fold field ms, global folding ms)
 TABLE_1 = {
@@ -37,7 +41,8 @@ TABLE_1 = {
     "11 bottom right": (970, 1842, 171, 187.0, 7.0, 274.0),
     "11 left": (1960, 3834, 672, 322.0, 0.4, 496.0),
 }
-AIM = 5.0
+AIM = 10.0
+RESOLVE_AIM = 0.016  # s: one frame of a 60 Hz slider
 
 
 def rect(w: float, h: float) -> np.ndarray:
@@ -141,6 +146,47 @@ def part1(repeat: int) -> None:
             f"{1e3 * glob:6.1f} ({pglob:4.0f}) x{pglob / (1e3 * glob):5.1f} | {1e3 * resolve:8.1f} x{total:6.1f}"
         )
     print(f"worst total ratio (pre + field + global): x{worst:.1f} (aim: x{AIM:g})")
+    session_table(repeat)
+
+
+def best_time(fn, repeat: int) -> tuple[float, float]:
+    """Best wall and process CPU seconds of ``fn(k)`` over ``repeat`` calls (k = 0, 1, ...)."""
+    best = (math.inf, math.inf)
+    for k in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn(k)
+        best = min(best, (time.perf_counter() - t0, time.process_time() - c0))
+    return best
+
+
+def session_table(repeat: int) -> None:
+    """Slider re-solves of a SoftFoldSession at the sizes of Table 1 (ms: wall / CPU; aim 16 ms)."""
+    print()
+    print("SoftFoldSession re-solves (ms, best of runs: wall / process CPU; aim: under 16 ms)")
+    head = f"{'figure':16s} {'#V':>5s} | {'one magnitude':>15s} {'every magnitude':>17s} {'one sharpness':>15s} | {'first state':>11s}"
+    print(head)
+    print("-" * len(head))
+    worst = 0.0
+    for name, (pv, *_rest) in TABLE_1.items():
+        fm, folder = tuned(lambda h, n=name: table_map(n, 1.0 if h is None else h), pv)
+        t0 = time.perf_counter()
+        session = SoftFoldSession(folder)
+        first = time.perf_counter() - t0
+        mags = np.array([f.magnitude for f in fm.folds])
+        sharp = np.array([f.sharpness for f in fm.folds])
+        k0 = int(np.argmax(np.abs(mags)))
+        one = best_time(lambda k: session.set_magnitude(k0, mags[k0] + math.radians(1 + k)), 2 * repeat)
+        every = best_time(lambda k: session.set_magnitudes(mags + math.radians(1 + k) * np.sign(mags)), 2 * repeat)
+        session.set_magnitudes(mags)
+        soft = [0.5 + 0.1 * (k % 2) for k in range(2)]
+        session.set_sharpness(k0, soft[0]), session.set_sharpness(k0, soft[1])  # supports of these values: once
+        sharpen = best_time(lambda k: session.set_sharpness(k0, soft[k % 2]), 2 * repeat)
+        session.set_sharpness(k0, sharp[k0])
+        worst = max(worst, one[0])
+        cell = lambda t: f"{1e3 * t[0]:6.1f} / {1e3 * t[1]:5.1f}"  # noqa: E731
+        print(f"{name:16s} {session.folder.mesh.num_vertices:5d} | {cell(one):>15s} {cell(every):>17s} "
+              f"{cell(sharpen):>15s} | {1e3 * first:11.1f}")
+    print(f"slowest one-magnitude re-solve: {1e3 * worst:.1f} ms (aim: {1e3 * RESOLVE_AIM:g} ms, x{RESOLVE_AIM / worst:.2f})")
 
 
 FRAME_METHODS = {0: "tree", 1: "cg", 2: "refined", 3: "direct", 4: "multilevel"}
@@ -197,8 +243,11 @@ def part2(sizes: list[int]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, growth up to 25,000 vertices")
+    parser.add_argument("--table", action="store_true", help="part 1 (Table 1 and the session re-solves) only")
     args = parser.parse_args()
     part1(repeat=3 if args.quick else 5)
+    if args.table:
+        return
     part2([2000, 5000, 10000, 25000] if args.quick else [2000, 5000, 10000, 25000, 50000, 100000])
 
 
