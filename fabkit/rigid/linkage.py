@@ -203,27 +203,37 @@ class Linkage:
         plan = self._plan
         values = np.asarray(values, dtype=np.float64)
         n_loops = self.num_loops
-        angles = values[self.crossing_variables]
-        rots = rotations(self.crossing_axes, angles)
-        acc = np.broadcast_to(np.eye(3), (n_loops, 3, 3)).copy()
+        # rotations of every crossing, position-major (position k of every loop that long)
+        angles = values[plan.sorted_variables]
+        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+        rots = (plan.sorted_outer + c * plan.sorted_rest + s * plan.sorted_skew).reshape(-1, 3, 3)
+        acc = np.empty((n_loops, 3, 3))
         cols = np.empty((len(angles), 3)) if jacobian else None
-        for k, idx in enumerate(plan.positions):
-            active = acc[: len(idx)]
+        bounds = plan.bounds
+        if len(bounds) > 1:
+            a, b = bounds[0], bounds[1]
+            acc[: b - a] = rots[a:b]  # identity @ first rotation
             if jacobian:
-                cols[idx] = np.einsum("lij,lj->li", active, self.crossing_axes[idx])
-            acc[: len(idx)] = active @ rots[idx]
+                cols[a:b] = plan.sorted_axes[a:b]
+        for k in range(1, len(bounds) - 1):
+            a, b = bounds[k], bounds[k + 1]
+            active = acc[: b - a]
+            if jacobian:
+                cols[a:b] = np.matmul(active, plan.sorted_axes[a:b, :, None])[:, :, 0]
+            np.matmul(active, rots[a:b], out=active)
         acc = acc[plan.inverse_order]  # back to loop order
-        closed = acc @ self.loop_closing
+        closed = acc if plan.closing_identity else acc @ self.loop_closing
         res = [rotation_log(closed).ravel()]
         hole_cols = []
         for hole in self.holes:
             r, c = _hole_evaluate(hole, values, self.length_scale, jacobian)
             res.append(r)
             hole_cols.append(c)
-        residual = np.concatenate(res) if res else np.zeros(0)
+        residual = np.concatenate(res) if len(res) > 1 else res[0]
         if not jacobian:
             return residual, None
-        data = np.concatenate([cols.ravel()] + [c.ravel() for c in hole_cols])[plan.permutation]
+        data = cols.ravel() if not hole_cols else np.concatenate([cols.ravel()] + [c.ravel() for c in hole_cols])
+        data = data[plan.permutation]
         if plan.groups is not None:
             data = np.bincount(plan.groups, weights=data)
         matrix = sp.csr_matrix((data, plan.indices, plan.indptr), shape=(self.num_constraints, self.num_variables))
@@ -235,8 +245,15 @@ class _Plan:
     """Precomputed index arrays for evaluating a linkage."""
 
     positions: tuple[NDArray[np.int64], ...]  # crossing ids at position k of the loops sorted longest first
+    bounds: tuple[int, ...]  # offsets of each position's crossings in the position-major order
+    sorted_variables: NDArray[np.int64]  # (N,) variable of each crossing, position-major
+    sorted_axes: NDArray[np.float64]  # (N, 3) its hinge direction
+    sorted_outer: NDArray[np.float64]  # (N, 9) a a^T (Rodrigues: R = a a^T + c (I - a a^T) + s [a]x)
+    sorted_rest: NDArray[np.float64]  # (N, 9) I - a a^T
+    sorted_skew: NDArray[np.float64]  # (N, 9) [a]x
+    closing_identity: bool  # every loop_closing is the identity
     inverse_order: NDArray[np.int64]  # sorted position of each loop
-    permutation: NDArray[np.int64]  # CSR entry order from the raw (crossing-major) data
+    permutation: NDArray[np.int64]  # CSR entry order from the raw (position-major crossings, then holes) data
     groups: NDArray[np.int64] | None  # unique CSR entry of each sorted raw entry, when duplicates exist
     indices: NDArray[np.int64]
     indptr: NDArray[np.int64]
@@ -262,6 +279,16 @@ def _make_plan(lk: Linkage) -> _Plan:
     )
     inverse = np.empty_like(order)
     inverse[order] = np.arange(len(order))
+    flat = np.concatenate(positions) if positions else np.zeros(0, dtype=np.int64)
+    bounds = tuple(int(b) for b in np.cumsum([0] + [len(p) for p in positions]))
+    axes = np.ascontiguousarray(lk.crossing_axes[flat], dtype=np.float64).reshape(-1, 3)
+    outer = (axes[:, :, None] * axes[:, None, :]).reshape(-1, 9)
+    rest = np.eye(3).ravel()[None, :] - outer
+    x, y, z, o = axes[:, 0], axes[:, 1], axes[:, 2], np.zeros(len(axes))
+    skew = np.stack([o, -z, y, z, o, -x, -y, x, o], axis=1)
+    closing_identity = bool(np.array_equal(lk.loop_closing, np.broadcast_to(np.eye(3), lk.loop_closing.shape)))
+    rank = np.empty(len(flat), dtype=np.int64)  # position-major index of each crossing
+    rank[flat] = np.arange(len(flat))
     # raw entries: vertex-loop crossings (3 rows each), then hole crossings (6 rows each)
     loop_of = np.repeat(np.arange(lk.num_loops), lengths)
     rows = [(3 * loop_of[:, None] + np.arange(3)).ravel()]
@@ -273,6 +300,10 @@ def _make_plan(lk: Linkage) -> _Plan:
     all_rows = np.concatenate(rows).astype(np.int64)
     all_cols = np.concatenate(cols).astype(np.int64)
     perm = np.lexsort((all_cols, all_rows))
+    n_raw = 3 * len(flat)
+    loops_part = perm < n_raw  # raw entry 3 c + j of crossing c is 3 rank[c] + j of the position-major data
+    source = perm.copy()
+    source[loops_part] = 3 * rank[perm[loops_part] // 3] + perm[loops_part] % 3
     key = all_rows[perm] * max(lk.num_variables, 1) + all_cols[perm]
     first = np.ones(len(key), dtype=bool)
     first[1:] = key[1:] != key[:-1]
@@ -280,7 +311,10 @@ def _make_plan(lk: Linkage) -> _Plan:
     unique_rows, unique_cols = all_rows[perm][first], all_cols[perm][first]
     indptr = np.zeros(lk.num_constraints + 1, dtype=np.int64)
     np.cumsum(np.bincount(unique_rows, minlength=lk.num_constraints), out=indptr[1:])
-    return _Plan(positions, inverse, perm, groups, unique_cols, indptr)
+    return _Plan(
+        positions, bounds, lk.crossing_variables[flat], axes, outer, rest, skew, closing_identity,
+        inverse, source, groups, unique_cols, indptr,
+    )
 
 
 def _hole_evaluate(

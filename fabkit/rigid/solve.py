@@ -20,9 +20,79 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 EPS_RELATIVE = 1e-10
+
+JACOBIAN_AHEAD = 1e2
+"""Newton evaluates the next Jacobian with the residual when ``JACOBIAN_AHEAD * err**2 > tol``
+(the next iterate is not expected to converge), saving a second pass over the loops."""
+
+BACKEND = "auto"
+"""Sparse factorisation of the Gram matrix: ``"cholmod"`` (SuiteSparse CHOLMOD through
+scikit-sparse: simplicial LDL^T, its fill-reducing analysis done once per sparsity pattern
+and reused), ``"superlu"`` (scipy's SuperLU in symmetric mode, the fallback, always there),
+or ``"auto"``: CHOLMOD where scikit-sparse imports, else SuperLU."""
+
+
+def backend() -> str:
+    """The factorisation in use: ``"cholmod"`` or ``"superlu"`` (see :data:`BACKEND`)."""
+    if BACKEND == "superlu":
+        return "superlu"
+    if _cholmod_module() is None:
+        if BACKEND == "cholmod":
+            raise RuntimeError("BACKEND is 'cholmod' but scikit-sparse (sksparse.cholmod) does not import")
+        return "superlu"
+    return "cholmod"
+
+
+_CHOLMOD: list = []  # [module or None], imported on first use
+
+
+def _cholmod_module():
+    if not _CHOLMOD:
+        try:
+            from sksparse import cholmod
+        except Exception:  # noqa: BLE001 - absent, or built against another numpy (ValueError)
+            cholmod = None
+        _CHOLMOD.append(cholmod)
+    return _CHOLMOD[0]
+
+
+_ANALYSES: dict = {}  # CHOLMOD symbolic factors by sparsity pattern (a few motions' worth)
+_MAX_ANALYSES = 8
+
+
+class _Cholmod:
+    """CHOLMOD LDL^T of an SPD matrix; ``solve(b)`` with b (k,)."""
+
+    def __init__(self, matrix: sp.csc_matrix) -> None:
+        cholmod = _cholmod_module()
+        key = (matrix.shape, hash(matrix.indptr.tobytes()), hash(matrix.indices.tobytes()))
+        symbolic = _ANALYSES.get(key)
+        if symbolic is None:
+            symbolic = cholmod.analyze(matrix, mode="simplicial")
+            if len(_ANALYSES) >= _MAX_ANALYSES:
+                _ANALYSES.pop(next(iter(_ANALYSES)))
+            _ANALYSES[key] = symbolic
+        self._factor = symbolic.cholesky(matrix)
+
+    def solve(self, b: NDArray) -> NDArray[np.float64]:
+        return self._factor.solve_A(b)
+
+
+def factorise(matrix: sp.spmatrix):
+    """A factorisation of the symmetric positive definite ``matrix`` (k, k): an object with
+    ``solve(b)``. CHOLMOD or SuperLU by :func:`backend`; SuperLU also when CHOLMOD refuses."""
+    matrix = sp.csc_matrix(matrix)
+    if backend() == "cholmod":
+        matrix.sort_indices()
+        try:
+            return _Cholmod(matrix)
+        except Exception:  # noqa: BLE001 - CholmodError (not positive definite): SuperLU decides
+            pass
+    import scipy.sparse.linalg as spla
+
+    return spla.splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
 class GramSolver:
@@ -57,10 +127,7 @@ class GramSolver:
         self.worst_iterations = 0
         if size:
             GramSolver.factorizations += 1
-            matrix = (gram + self.eps * sp.identity(size, format="csr")).tocsc()
-            self._lu = spla.splu(
-                matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
-            )
+            self._lu = factorise(gram + self.eps * sp.identity(size, format="csr"))
 
     # ------------------------------------------------------------ rebinding
     def rebind(self, jacobian: sp.csr_matrix) -> "GramSolver":
@@ -215,8 +282,8 @@ def newton(
     """
     x = np.array(x, dtype=np.float64)
     prev = np.inf
+    r, jac = evaluate(x, True)
     for it in range(max_iter + 1):
-        r, _ = evaluate(x, False)
         err = float(np.abs(r).max(initial=0.0))
         gap = 0.0 if extra is None else extra[1] - x[extra[0]]
         total = max(err, abs(gap))
@@ -224,7 +291,8 @@ def newton(
             return x, it, total, solver
         if not np.isfinite(total) or it == max_iter or (it >= 3 and total > 0.5 * prev):
             break
-        r, jac = evaluate(x, True)
+        if jac is None:
+            r, jac = evaluate(x, True)
         if solver is None or solver.stale:
             solver = GramSolver(jac)
         else:
@@ -233,4 +301,6 @@ def newton(
             return x, it, total, solver
         prev = total
         x = x - solver.min_norm(r, None if extra is None else (extra[0], -gap))
+        # Newton contracts quadratically: the Jacobian is needed next unless this error squared is tiny
+        r, jac = evaluate(x, JACOBIAN_AHEAD * total * total > tol)
     return x, it, np.inf, solver
