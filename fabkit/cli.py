@@ -361,35 +361,18 @@ def fold_command(
         raise InputError(f"must be at least 1, got {steps}", where="--steps")
     _checked_frames(frames)
     from fabkit import limits
-    from fabkit.errors import NotRigidlyFoldable
     from fabkit.io import read_crease_pattern, write
     from fabkit.io.atomic import atomic_open, distinct_outputs
-    from fabkit.rigid import fold
 
     distinct_outputs({"-o": output, "--report": report})
     cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
     limits.FOLD_VERTICES.check(cp.num_vertices, where=str(source), what="vertex count for folding")
     _checked_frames(frames, cp.num_vertices)
     drive_edges = _parse_indices(drive, "--drive")
-    used, why = model, ""
-    if model in ("rigid", "auto"):
-        try:
-            with _progress("folding", total=percent) as bar:
-                motion = fold(cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=bar)
-            used = "rigid"
-        except NotRigidlyFoldable as err:
-            if model == "rigid":
-                raise
-            used, why = "compliant", f" (no rigid motion: {err})"
-    if used == "compliant":
-        from fabkit.compliant import fold as fold_compliant
-        from fabkit.compliant import preset
-
-        with _progress("folding (compliant)", total=percent) as bar:
-            motion = fold_compliant(
-                cp, percent=percent, frames=frames, drive=drive_edges, rigid_facets=rigid_facets, progress=bar,
-                stiffness=preset(material), steps=steps,
-            )
+    motion, used, why = fold_by_model(
+        cp, percent=percent, frames=frames, model=model, drive=drive_edges, rigid_facets=rigid_facets,
+        material=material, steps=steps,
+    )
     write(output, motion)
     if report is not None:
         from fabkit.compliant import motion_report
@@ -408,6 +391,37 @@ def fold_command(
         f"{source}: folded to {motion.percents[-1]:.4g}% in {len(motion)} frame(s), {used} model{why if model == 'auto' else ''}"
         f"{extra} -> {output}"
     )
+
+
+def fold_by_model(
+    cp: Any, *, percent: float, frames: int, model: str = "rigid", drive: Optional[list[int]] = None,
+    rigid_facets: bool = False, material: str = "paper", steps: int = 20,
+) -> tuple[Any, str, str]:
+    """Fold as ``fabkit fold --model`` does: ``(motion, model used, why)``; ``why`` says why
+    ``auto`` fell back to the compliant model ("" otherwise). Shows progress on a terminal."""
+    from fabkit.errors import NotRigidlyFoldable
+    from fabkit.rigid import fold
+
+    used, why = model, ""
+    if model in ("rigid", "auto"):
+        try:
+            with _progress("folding", total=percent) as bar:
+                motion = fold(cp, percent=percent, frames=frames, drive=drive, rigid_facets=rigid_facets, progress=bar)
+            used = "rigid"
+        except NotRigidlyFoldable as err:
+            if model == "rigid":
+                raise
+            used, why = "compliant", f" (no rigid motion: {err})"
+    if used == "compliant":
+        from fabkit.compliant import fold as fold_compliant
+        from fabkit.compliant import preset
+
+        with _progress("folding (compliant)", total=percent) as bar:
+            motion = fold_compliant(
+                cp, percent=percent, frames=frames, drive=drive, rigid_facets=rigid_facets, progress=bar,
+                stiffness=preset(material), steps=steps,
+            )
+    return motion, used, why
 
 
 class _progress:
@@ -700,6 +714,50 @@ def freeform_command(
                      + " (the output is the triangulated sheet, vertices renumbered)")
     shown = f"{output}" + (f", {picture}" if picture is not None else "")
     typer.echo(f"{source}: {'repaired' if fix and not (target or drags) else 'designed'}: " + ", ".join(parts) + f" -> {shown}")
+
+
+# -------------------------------------------------------------------- view
+@app.command("view")
+def view(
+    source: Path = typer.Argument(..., metavar="IN", help="Crease pattern (folded as `fabkit fold` does) or a FOLD file that holds a motion (frames)."),
+    percent: Optional[float] = typer.Option(None, "--percent", "-p", help="Fold a crease pattern to P% [default: 100]; a file's motion is cut at P%."),
+    model: str = typer.Option("auto", "--model", help="Folding a crease pattern: rigid, compliant or auto (as `fabkit fold --model`)."),
+    frames: int = typer.Option(40, "--frames", "-n", help="States folded along the motion; the slider interpolates between them."),
+    thickness: float = typer.Option(3.0, "--thickness", "-t", help="Ply thickness of the thick panels, mm."),
+    panels: bool = typer.Option(False, "--panels", help="Show the thick panels from the start (also in --export)."),
+    port: int = typer.Option(8080, "--port", help="Port to serve on (the next free one if taken; 0: any free port)."),
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (0.0.0.0: every interface)."),
+    export: Optional[Path] = typer.Option(None, "--export", help="Write a self-contained HTML page of the motion instead of serving."),
+    no_browser: bool = typer.Option(False, "--no-browser", help="Do not open a web browser."),
+    tol: Optional[float] = _tol_option(),
+) -> None:
+    """A local web viewer (viser): fold slider, crease pattern beside the folded state, thick panels,
+    collisions, strain colours, export of the current state (FOLD, OBJ, STEP).
+
+    Needs the extra `view` (pip install 'fabkit[view]'); no network.
+
+    \b
+    Examples:
+      fabkit view miura.fold
+      fabkit view cp.svg --model compliant --percent 80 --port 8090
+      fabkit view folded.fold --export motion.html
+    """
+    if model not in ("rigid", "compliant", "auto"):
+        raise InputError(f"must be rigid, compliant or auto, got {model!r}", where="--model")
+    _checked_frames(frames)
+    _finite(thickness, "--thickness", positive=True)
+    from fabkit.view.command import view_command
+
+    def fold_it(cp: Any) -> tuple[Any, str, str]:
+        _checked_frames(frames, cp.num_vertices)
+        return fold_by_model(cp, percent=100.0 if percent is None else percent, frames=frames, model=model,
+                             rigid_facets=False)
+
+    for line in view_command(
+        source, fold_it, percent=percent, thickness=thickness, panels=panels, host=host, port=port,
+        export=export, browser=not no_browser, tolerance=_checked_tol(tol),
+    ):
+        typer.echo(line)
 
 
 # -------------------------------------------------------------------- main
