@@ -724,6 +724,7 @@ def view(
     model: str = typer.Option("auto", "--model", help="Folding a crease pattern: rigid, compliant or auto (as `fabkit fold --model`)."),
     frames: int = typer.Option(40, "--frames", "-n", help="States folded along the motion; the slider interpolates between them."),
     thickness: float = typer.Option(3.0, "--thickness", "-t", help="Ply thickness of the thick panels, mm."),
+    trim: Optional[float] = typer.Option(None, "--trim", help="Percent the thick panels are volume-trimmed for: free up to it, colliding beyond [default: the motion's end, at most 90]."),
     panels: bool = typer.Option(False, "--panels", help="Show the thick panels from the start (also in --export)."),
     port: int = typer.Option(8080, "--port", help="Port to serve on (the next free one if taken; 0: any free port)."),
     host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (0.0.0.0: every interface)."),
@@ -754,7 +755,7 @@ def view(
                              rigid_facets=False)
 
     for line in view_command(
-        source, fold_it, percent=percent, thickness=thickness, panels=panels, host=host, port=port,
+        source, fold_it, percent=percent, thickness=thickness, trim=trim, panels=panels, host=host, port=port,
         export=export, browser=not no_browser, tolerance=_checked_tol(tol),
     ):
         typer.echo(line)
