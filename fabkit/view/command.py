@@ -51,6 +51,7 @@ def view_command(
     *,
     percent: float | None = None,
     thickness: float = 3.0,
+    trim: float | None = None,
     panels: bool = False,
     host: str = "127.0.0.1",
     port: int = 8080,
@@ -61,8 +62,12 @@ def view_command(
     """Run ``fabkit view``; yields its lines (serving never returns until interrupted)."""
     if not (math.isfinite(thickness) and thickness > 0):
         raise InputError(f"must be a positive number of mm, got {thickness:g}", where="--thickness")
+    if trim is not None and not (math.isfinite(trim) and 0.0 < trim <= 100.0):
+        raise InputError(f"must be in (0, 100], got {trim:g}", where="--trim")
     if not 0 <= port <= 65535:
         raise InputError(f"must be in [0, 65535], got {port}", where="--port")
+    if export is not None and Path(export).suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"writes an .html page, got {str(export)!r}", where="--export")
     from fabkit.view import require_viser
 
     require_viser()  # before any folding: say what to install first
@@ -72,12 +77,13 @@ def view_command(
     if export is not None:
         from fabkit.view.export import static_page
 
-        static_page(vm, export, thickness=thickness, panels=panels)
+        static_page(vm, export, thickness=thickness, trim=trim, panels=panels)
         yield f"{what} -> {export}"
         return
     from fabkit.view.server import Viewer
 
-    viewer = Viewer(vm, title=Path(source).name, host=host, port=port, thickness=thickness, panels=panels)
+    viewer = Viewer(vm, title=Path(source).name, host=host, port=port, thickness=thickness, trim=trim,
+                    panels=panels)
     url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{viewer.port}/"
     yield f"{what}; serving {url} (Ctrl-C stops)"
     if browser:

@@ -49,7 +49,7 @@ def state_file(kind: str, state: FoldedState, panel_set: Any = None, *, stem: st
         return name, path.read_bytes()
 
 
-def static_page(vm: Any, path: PathLike, *, thickness: float = 3.0, panels: bool = False,
+def static_page(vm: Any, path: PathLike, *, thickness: float = 3.0, trim: float | None = None, panels: bool = False,
                 states: int = PAGE_STATES, seconds: float = PAGE_SECONDS) -> Path:
     """Write a self-contained HTML page that plays the motion ``vm`` (a :class:`ViewMotion`).
 
@@ -62,8 +62,11 @@ def static_page(vm: Any, path: PathLike, *, thickness: float = 3.0, panels: bool
     path = Path(path)
     if path.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"writes an .html page, got {str(path)!r}", where="--export")
-    viewer = Viewer(vm, port=free_port(), thickness=thickness, panels=panels, gui=False)
+    viewer = Viewer(vm, port=free_port(), thickness=thickness, trim=trim, gui=False)
     try:
+        if panels:
+            viewer.panel_meshes()  # refuses, saying why, a motion whose panels bend
+            viewer.set_panels(True)
         recording = viewer.server.get_scene_serializer()
         for percent in np.linspace(0.0, vm.max_percent, max(states, 2)):
             viewer.set_percent(float(percent))

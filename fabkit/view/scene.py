@@ -69,7 +69,7 @@ class ViewMotion:
         """The frames (up to ``upto`` percent, with the state there) as a :class:`Motion`."""
         if upto is None or upto >= self.max_percent:
             return Motion(self.crease_pattern, self.coords, self.angles, self.percents)
-        keep = int(np.searchsorted(self.percents, upto, side="right"))
+        keep = int(np.searchsorted(self.percents, upto, side="left"))
         state = state_at(self, upto)
         return Motion(
             self.crease_pattern,

@@ -44,6 +44,8 @@ TOP_RGB = (227, 184, 119)  # thick_panels.plies.TOP_COLOR
 BOTTOM_RGB = (111, 147, 192)  # thick_panels.plies.BOTTOM_COLOR
 LINE_PIXELS = 2.0
 """Crease line width on screen, pixels."""
+TRIM_PERCENT = 90.0
+"""Default trim percent of the thick panels: a fold to 100% (flat) leaves no thickness."""
 PLAY_SECONDS = 4.0
 """Time the play button takes from flat to the motion's end."""
 
@@ -64,6 +66,8 @@ class Viewer:
         title: shown at the top of the controls (the input's name).
         host, port: where the server listens (port 0: the OS picks a free one).
         thickness: ply thickness of the thick panels, mm.
+        trim: the percent the panels are trimmed for (volume trim: they fold free up to it
+            and collide beyond); default the motion's end, at most :data:`TRIM_PERCENT`.
         panels: show the thick panels from the start.
         gui: add the controls (False for the static page's recording).
         verbose: viser's own start-up lines.
@@ -77,6 +81,7 @@ class Viewer:
         host: str = "127.0.0.1",
         port: int = 8080,
         thickness: float = 3.0,
+        trim: float | None = None,
         panels: bool = False,
         gui: bool = True,
         verbose: bool = False,
@@ -85,6 +90,7 @@ class Viewer:
         self.vm = vm
         self.title = title
         self.thickness = float(thickness)
+        self.trim = min(vm.max_percent, TRIM_PERCENT) if trim is None else float(np.clip(trim, 0.0, vm.max_percent))
         self.layout = sheet_layout(vm)
         self.mesh = sheet_mesh(vm.crease_pattern)
         self.percent = 0.0
@@ -132,9 +138,11 @@ class Viewer:
         if len(self.mesh.segments):
             self.creases = scene.add_line_segments("/folded/creases", start[self.mesh.segments], colours,
                                                    thickness=LINE_PIXELS, thickness_units="screen")
-        size = float(np.abs(np.vstack([flat, start])).max())
-        self.server.initial_camera.position = (0.3 * size, -2.2 * size, 1.6 * size)
-        self.server.initial_camera.look_at = (-0.5 * size, 0.0, 0.0)
+        everything = np.vstack([flat, self.layout.place(self.vm.coords.reshape(-1, 3))])
+        lo, hi = everything.min(axis=0), everything.max(axis=0)
+        centre, radius = 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+        self.server.initial_camera.look_at = tuple(centre)
+        self.server.initial_camera.position = tuple(centre + radius * np.array([0.25, -1.45, 1.05]))
 
     # -------------------------------------------------------------- gui
     def _build_gui(self) -> None:
@@ -150,6 +158,8 @@ class Viewer:
         readout = gui.add_markdown(self._readout(state_at(vm, 0.0)))
         panels = gui.add_checkbox("thick panels", initial_value=False)
         thickness = gui.add_number("thickness (mm)", initial_value=self.thickness, min=1e-3, step=0.5)
+        trim = gui.add_number("trim for (%)", initial_value=round(self.trim, 2), min=0.1, max=max(vm.max_percent, 0.1),
+                              step=1.0, hint="panels are volume-trimmed to fold free up to this percent")
         collisions = gui.add_checkbox("collisions", initial_value=False)
         strain = gui.add_checkbox("strain colours", initial_value=self.show_strain, disabled=vm.strain is None,
                                   hint="per-face strain of a compliant fold" if vm.strain is not None
@@ -157,7 +167,7 @@ class Viewer:
         message = gui.add_markdown("")
         with gui.add_folder("export current state"):
             buttons = {kind: gui.add_button(kind) for kind in ("FOLD", "OBJ", "STEP")}
-        self.gui = dict(slider=slider, play=play, readout=readout, panels=panels, thickness=thickness,
+        self.gui = dict(slider=slider, play=play, readout=readout, panels=panels, thickness=thickness, trim=trim,
                         collisions=collisions, strain=strain, message=message, **buttons)
 
         @slider.on_update
@@ -176,6 +186,10 @@ class Viewer:
         @thickness.on_update
         def _(_: Any) -> None:
             self.set_thickness(float(thickness.value))
+
+        @trim.on_update
+        def _(_: Any) -> None:
+            self.set_thickness(self.thickness, trim=float(trim.value))
 
         @collisions.on_update
         def _(_: Any) -> None:
@@ -272,13 +286,15 @@ class Viewer:
         """The thick panels of the motion (built on first use, trimmed for the whole motion)."""
         if self._panels is None:
             from thick_panels import build_panels
+            from thick_panels.command import panel_fit
+            from thick_panels.panels import PANEL_TOLERANCE_MM
 
             if self._panel_error is not None:
                 raise InputError(self._panel_error)
             try:
-                panel_set = build_panels(self.vm.crease_pattern, self.thickness, fold_range=self.vm.motion())
-                meshes = panel_meshes(panel_set)
-                meshes.placed(self.state())  # a panel that bends (soft folds) is refused here
+                panel_fit(self.vm.motion(), PANEL_TOLERANCE_MM)  # a panel that bends (a soft fold) is refused
+                trimmed = self.vm.motion(self.trim)
+                meshes = panel_meshes(build_panels(self.vm.crease_pattern, self.thickness, fold_range=trimmed))
             except FabkitError as err:
                 self._panel_error = f"thick panels: {err}"
                 raise InputError(self._panel_error) from None
@@ -301,13 +317,18 @@ class Viewer:
             self._make_panel_nodes()
             self.set_percent(self.percent)
 
-    def set_thickness(self, thickness: float) -> None:
-        """Rebuild the thick panels for another ply thickness, mm."""
+    def set_thickness(self, thickness: float, trim: float | None = None) -> None:
+        """Rebuild the thick panels for another ply thickness (mm) or trim percent."""
         if not (np.isfinite(thickness) and thickness > 0):
             self._say(f"thickness must be a positive number of mm, got {thickness:g}")
             return
+        if trim is not None and not (np.isfinite(trim) and 0 < trim):
+            self._say(f"trim must be a positive percent, got {trim:g}")
+            return
         with self._lock:
             self.thickness = float(thickness)
+            if trim is not None:
+                self.trim = float(min(trim, self.vm.max_percent))
             self._panels, self._panel_error, self._collisions = None, None, None
             if self.show_collisions:
                 self.set_collisions(True)
