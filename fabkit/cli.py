@@ -761,6 +761,30 @@ def view(
         typer.echo(line)
 
 
+# ---------------------------------------------------------------- origamize
+@app.command("origamize")
+def origamize_command(
+    mesh: Path = typer.Argument(..., metavar="MESH", help="Oriented polygon surface: .obj (polygons kept), .stl or .ply (trimesh)."),
+    output: Path = typer.Option(..., "-o", "--output", help="Crease pattern FOLD file (.fold)."),
+    folded: Optional[Path] = typer.Option(None, "--folded", help="Also write the folded form (.fold: foldedForm + creasePattern frames)."),
+    svg: Optional[Path] = typer.Option(None, "--svg", help="Also draw the crease pattern as .svg."),
+    png: Optional[Path] = typer.Option(None, "--png", help="Also draw the crease pattern as .png (and the folded form beside it as NAME-folded.png with --folded)."),
+    cut: Optional[str] = typer.Option(None, "--cut", help="Open a closed or higher-genus surface: 'auto' (shortest cut tree through the vertices of largest curvature) or vertex paths 'V1,V2,...;W1,W2,...' along mesh edges."),
+    margin: float = typer.Option(0.05, "--margin", help="Widest tuck width sought at every tuck end, as a share of the mean edge length."),
+) -> None:
+    """Origamizer (Tachi): a polyhedral surface -> a crease pattern whose tucks fold behind it.
+
+    \b
+    Examples:
+      fabkit origamize mask.obj -o mask.fold --png mask.png
+      fabkit origamize cube.obj --cut auto -o cube.fold --folded cube-folded.fold
+    """
+    from fabkit.origamizer.command import run
+
+    for line in run(mesh, output, folded=folded, svg=svg, png=png, cut=cut, margin=margin):
+        typer.echo(line)
+
+
 # -------------------------------------------------------------------- main
 def main(argv: Optional[list[str]] = None) -> None:
     """Entry point: run one command; exit with its status.
