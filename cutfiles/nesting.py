@@ -70,6 +70,7 @@ MITRE_LIMIT = 10.0
 _TOL = 1e-7  # mm
 _QUAD_SEGS = 4
 _CHORD = float(np.cos(np.pi / (4 * _QUAD_SEGS)))  # GEOS arcs are chords: radius x this at their middles
+_PARTIAL_LATTICES = 6  # lattices tried (with shifts) on a sheet that is partly used
 _MANY = 16  # trials with more NFPs than this take one union instead of successive differences
 
 
@@ -122,6 +123,14 @@ class _SheetState:
     def __post_init__(self) -> None:
         self.free_bounds = shapely.bounds(self.free).reshape(-1, 4)
         self.free_area = shapely.area(self.free)
+
+    def stacked(self) -> tuple[NDArray, NDArray, NDArray]:
+        """The placed pieces stacked as :func:`_stack` does, kept while pieces are only added."""
+        cache = getattr(self, "_stacked", None)
+        if cache is None or cache[0] != len(self.pieces):
+            cache = (len(self.pieces), _stack(self.pieces))
+            self._stacked = cache
+        return cache[1]
 
     def cut(self, footprint: shapely.Polygon) -> None:
         """Remove a placed footprint from the free space (only the components it meets)."""
@@ -295,6 +304,108 @@ class Nester:
             raise AssertionError("unreachable")  # pragma: no cover
         self.sheets.append(state)
         return self._commit(index, len(self.sheets) - 1, state, *best)
+
+    def place_class(self, footprints: Sequence[shapely.Polygon], congruence, members: Sequence[int]) -> dict[int, Placement]:
+        """Place congruent footprints as a lattice of units (see :mod:`cutfiles.lattice`); {} when none fits.
+
+        Units go on the first sheets with room for them (positions clear of
+        everything placed, checked exactly), then on new sheets, columns from
+        the left. ``members`` are the class's indices in placing order;
+        ``congruence`` (a :class:`cutfiles.lattice.Congruence`) maps its
+        representative onto each of them.
+        """
+        from cutfiles.lattice import lattice_positions, lattice_shifts, unit_lattices
+
+        rep = footprints[int(congruence.members[0])]
+        grown = shapely.Polygon(rep.exterior).buffer(
+            self.spacing / 2 + congruence.deviation, join_style="mitre", mitre_limit=MITRE_LIMIT
+        )
+        outline = ring(np.asarray(grown.exterior.coords))
+        lattices = unit_lattices(convex_pieces(shapely.Polygon(outline)), self.usable)
+        if not lattices or lattices[0].per_sheet == 0:
+            return {}
+        probe = self.candidates(rep)[0]
+        where = {int(m): k for k, m in enumerate(congruence.members)}
+        todo = [int(m) for m in members]
+        out: dict[int, Placement] = {}
+        sheet_index = 0
+        while todo:
+            if sheet_index == len(self.sheets):
+                self.sheets.append(self._empty_sheet())
+            state = self.sheets[sheet_index]
+            room = float(np.sum(state.free_area))
+            lattice, positions = lattices[0], lattices[0].positions
+            if state.pieces and not self._may_hold(state, probe):
+                sheet_index += 1
+                continue
+            if state.pieces:  # the lattice and shift that leave the most parts clear of what is there
+                best = (0, lattice, positions[:0])
+                for lat in lattices[:_PARTIAL_LATTICES] if room > 0 else ():
+                    for shift in lattice_shifts(lat):
+                        moved = lattice_positions(lat, self.usable + np.r_[shift, 0.0, 0.0])
+                        moved = moved[self._clear(state, lat.unit, moved)]
+                        count = min(len(moved) * len(lat.unit.angles), len(todo))
+                        if count > best[0]:
+                            best = (count, lat, moved)
+                _, lattice, positions = best
+            unit = lattice.unit
+            used_pieces, used_outlines = [], []
+            for p in positions:
+                if not todo:
+                    break
+                for copy in range(len(unit.angles)):
+                    if not todo:
+                        break
+                    m = todo.pop(0)
+                    k = where[m]
+                    turn = float(unit.angles[copy])  # the representative at R(turn) rep + offset
+                    offset = unit.offsets[copy] + p
+                    angle = (turn - float(congruence.angles[k])) % 360.0
+                    out[m] = Placement(m, sheet_index, angle,
+                                       tuple(float(v) for v in offset - rotation(angle) @ congruence.offsets[k]))
+                    used_outlines.append(outline @ rotation(turn).T + offset)
+                    used_pieces += [q + p for q, c in zip(unit.pieces, unit.copy_of_piece) if c == copy]
+            if used_outlines:
+                for q in used_pieces:
+                    state.pieces.append(convex_edges(q))
+                    state.piece_bounds.append(np.concatenate([q.min(axis=0), q.max(axis=0)]))
+                state.cut(shapely.union_all(shapely.polygons(used_outlines), grid_size=SNAP_GRID))
+            sheet_index += 1
+        return out
+
+    def _may_hold(self, state: _SheetState, cand: _Candidate) -> bool:
+        """Whether some free component of the sheet, eroded to the footprint's core level, can hold its core."""
+        bounds, areas, _ = state.regions(cand.level)
+        kx0, ky0, kx1, ky1 = cand.core_bounds
+        big = (areas >= cand.core_area * (1 - 1e-9) - 1e-6) & (
+            np.minimum(bounds[:, 2] - bounds[:, 0], bounds[:, 3] - bounds[:, 1]) >= min(kx1 - kx0, ky1 - ky0) - _TOL
+        )
+        return bool(big.any())
+
+    def _clear(self, state: _SheetState, unit, positions: NDArray) -> NDArray:
+        """(N,) whether the unit at each position stays off every placed piece (exact, no GEOS)."""
+        b = np.array(state.piece_bounds).reshape(-1, 4)
+        ub = unit.bounds
+        boxes = np.column_stack([positions + ub[:2], positions + ub[2:]])
+        hit = (
+            (b[None, :, 0] < boxes[:, None, 2] - _TOL) & (b[None, :, 2] > boxes[:, None, 0] + _TOL)
+            & (b[None, :, 1] < boxes[:, None, 3] - _TOL) & (b[None, :, 3] > boxes[:, None, 1] + _TOL)
+        )
+        ks, ps = np.nonzero(hit)
+        clear = np.ones(len(positions), dtype=bool)
+        if not len(ks):
+            return clear
+        used, ia = np.unique(ps, return_inverse=True)
+        m = len(unit.pieces)
+        sa, ea, aa = (a[used] for a in state.stacked())
+        sb, eb, ab = _stack([convex_edges(-q) for q in unit.pieces])
+        a_idx, b_idx = np.repeat(np.arange(len(used)), m), np.tile(np.arange(m), len(used))
+        rings = no_fit_vertices((sa[a_idx], ea[a_idx], aa[a_idx]), (sb[b_idx], eb[b_idx], ab[b_idx]))
+        pair_k = np.repeat(ks, m)
+        ring_of = (ia[:, None] * m + np.arange(m)[None]).ravel()
+        inside = inside_convex(positions[pair_k], rings[ring_of], _TOL)
+        clear[pair_k[inside]] = False
+        return clear
 
     def _commit(self, index: int, sheet: int, state: _SheetState, cand: _Candidate, offset: NDArray) -> Placement:
         state.cut(shapely.Polygon(cand.coords + offset))
@@ -569,6 +680,7 @@ def nest(
     min_area_rect: bool = True,
     names: Sequence[str] | None = None,
     order: Sequence[int] | None = None,
+    lattice: bool = True,
 ) -> tuple[list[Placement], int]:
     """Nest footprints onto as many sheets as needed.
 
@@ -581,6 +693,9 @@ def nest(
         min_area_rect: also try the frame aligning the minimum-area rectangle with x.
         names: names for error messages (default ``#i``).
         order: placing order; default by decreasing area (stable).
+        lattice: pack each class of at least :data:`cutfiles.lattice.LATTICE_MIN`
+            congruent footprints as a lattice (:mod:`cutfiles.lattice`), all of it
+            when its first member's turn comes; False: one by one.
 
     Returns:
         ``(placements, number of sheets)``, placements in input order.
@@ -591,13 +706,33 @@ def nest(
     """
     names = [f"#{i}" for i in range(len(footprints))] if names is None else list(names)
     nester = Nester(sheet, spacing=spacing, margin=margin, rotations=rotations, min_area_rect=min_area_rect)
-    candidates = [nester.candidates(fp) for fp in footprints]
-    for fp, name, cands in zip(footprints, names, candidates):
-        nester.check_fits(fp, name, cands)
+    class_of: dict[int, int] = {}
+    classes = []
+    if lattice:
+        from cutfiles.lattice import LATTICE_MIN, congruence_classes
+
+        classes = congruence_classes([ring(np.asarray(fp.exterior.coords)) for fp in footprints])
+        class_of = {int(m): c for c, cl in enumerate(classes) if len(cl.members) >= LATTICE_MIN for m in cl.members}
+    reps = {int(cl.members[0]) for cl in classes}
+    candidates: dict[int, list[_Candidate]] = {}
+    for i, (fp, name) in enumerate(zip(footprints, names)):
+        if i not in class_of or i in reps:  # a lattice's members fit where its representative (grown) does
+            candidates[i] = nester.candidates(fp)
+            nester.check_fits(fp, name, candidates[i])
     if order is None:
         areas = np.array([fp.area for fp in footprints])
         order = np.argsort(-areas, kind="stable")
+    order = [int(i) for i in order]
     placements: dict[int, Placement] = {}
     for i in order:
-        placements[int(i)] = nester.place(int(i), footprints[int(i)], names[int(i)], candidates[int(i)])
+        if i in placements:
+            continue
+        if i in class_of:  # every lattice class, largest total area first, when the first member's turn comes
+            for c in sorted(set(class_of.values()), key=lambda c: -sum(footprints[int(m)].area for m in classes[c].members)):
+                members = [j for j in order if class_of.get(j) == c]
+                placements.update(nester.place_class(footprints, classes[c], members))
+            class_of = {}
+            if i in placements:
+                continue
+        placements[i] = nester.place(i, footprints[i], names[i], candidates.get(i))
     return [placements[i] for i in range(len(footprints))], len(nester.sheets)
