@@ -228,11 +228,17 @@ def vertex_molecule(corners: NDArray, mids: NDArray, tol: float) -> tuple[list, 
     area = _signed_area(c)
     if area <= tol * tol:
         return [], True
-    tris = _delaunay_convex(c)
-    centers = [_circumcenter(c[a], c[b], c[d]) for a, b, d in tris]
-    valid = all(_inside_convex(q, c, tol) for q in centers)
-    pieces: list = []
+    pieces = _bisector_tree(c, m, tol)
+    valid = bool(pieces) and all(_signed_area(p) >= -tol * tol for p, _ in pieces)
     if valid:
+        total = sum(abs(_signed_area(p)) for p, _ in pieces)
+        valid = abs(total - area) <= 1e-7 * area
+    if not valid:
+        tris = _delaunay_convex(c)
+        centers = [_circumcenter(c[a], c[b], c[d]) for a, b, d in tris]
+        valid = all(_inside_convex(q, c, tol) for q in centers)
+        pieces = []
+    if valid and not pieces:
         owner: dict[tuple[int, int], int] = {}
         for t, (a, b, d) in enumerate(tris):
             for x, y in ((a, b), (b, d), (d, a)):
@@ -264,6 +270,91 @@ def vertex_molecule(corners: NDArray, mids: NDArray, tol: float) -> tuple[list, 
             pts, tags = pts[::-1], [tags[(k - 2 - j) % k] for j in range(k)]
         out.append((pts, tags))
     return out, valid
+
+
+def _bisector_tree(c: NDArray, m: NDArray, tol: float) -> list:
+    """Ridges grown inward along the sides' perpendicular bisectors from the midpoints ``m``.
+
+    Adjacent rays (a, b), (b, c) meet at the circumcentre O of corners a, b, c; the
+    meeting of least radius goes first, corner b's cell closes, and a ray of (a, c)
+    leaves O. Every node is equidistant from its corners, so Kawasaki holds there; the
+    pieces are the triangles (corner, ray start, ray end) on both sides of every ray.
+    Returns [] when a meeting lies behind a ray (caller falls back).
+    """
+    n = len(c)
+    active = list(range(n))
+    start = {(a, (a + 1) % n): m[a] for a in range(n)}
+    first = {(a, (a + 1) % n): True for a in range(n)}
+
+    def inward(a: int, b: int) -> NDArray:
+        d = c[b] - c[a]
+        return np.array([-d[1], d[0]]) / np.linalg.norm(d)
+
+    pieces: list = []
+
+    def close(a: int, b: int, O: NDArray) -> None:
+        s = start[(a, b)]
+        side = "side" if first[(a, b)] else "fan"
+        pieces.append((np.array([c[a], s, O]), [side, "ridge", "fan"]))
+        pieces.append((np.array([s, c[b], O]), [side, "fan", "ridge"]))
+
+    while len(active) > 3:
+        best = None
+        k_n = len(active)
+        for k in range(k_n):
+            a, b, d = active[k - 1], active[k], active[(k + 1) % k_n]
+            O = _circumcenter(c[a], c[b], c[d])
+            if not np.isfinite(O).all():
+                continue
+            if (O - start[(a, b)]) @ inward(a, b) < -tol or (O - start[(b, d)]) @ inward(b, d) < -tol:
+                continue
+            R = float(np.linalg.norm(O - c[b]))
+            if best is None or R < best[0]:
+                best = (R, k, O)
+        if best is None:
+            return []
+        _, k, O = best
+        a, b, d = active[k - 1], active[k], active[(k + 1) % k_n]
+        close(a, b, O)
+        close(b, d, O)
+        active.pop(k)
+        start[(a, d)] = O
+        first[(a, d)] = False
+    a, b, d = active
+    O = _circumcenter(c[a], c[b], c[d])
+    if not np.isfinite(O).all():
+        return []
+    for x, y in ((a, b), (b, d), (d, a)):
+        if (O - start[(x, y)]) @ inward(x, y) < -tol:
+            return []
+        close(x, y, O)
+    return pieces
+
+
+def invalid_molecules(rings, theta: NDArray, w_slot: NDArray) -> int:
+    """How many vertex-tucking molecules get no valid bisector/Voronoi crease layout.
+
+    The polygon of vertex i is rebuilt from its sides alone: side k has length
+    w(i, gap k) and direction Phi_k (congruent to the sheet's polygon, maybe mirrored).
+    """
+    from fabkit.origamizer.layout import closure_system
+
+    _, _, phi = closure_system(rings, theta)
+    side = w_slot[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
+    scale = float(rings.lengths.mean())
+    bad = 0
+    for v in range(rings.num_vertices):
+        sl = slice(int(rings.offsets[v]), int(rings.offsets[v + 1]))
+        s = side[sl]
+        if len(s) < 3:
+            continue
+        corners = np.concatenate([[np.zeros(2)], np.cumsum(s, axis=0)[:-1]])
+        mids = corners + 0.5 * s
+        if _signed_area(corners) < 0:
+            corners, mids = corners[::-1], np.roll(mids[::-1], -1, axis=0)
+        parts, valid = vertex_molecule(corners, mids, 1e-7 * scale)
+        bad += not valid
+    return bad
 
 
 def _assign_fans(points: NDArray, edges: dict, tags: dict) -> None:

@@ -211,7 +211,7 @@ class Layout:
         return _theta_of_slot(self.rings, self.theta)
 
 
-def solve_theta(rings: Rings, *, convex_paper: bool = True) -> tuple[NDArray, float, tuple[str, ...]]:
+def solve_theta(rings: Rings, *, convex_paper: bool = True, turning_cap: float = np.pi) -> tuple[NDArray, float, tuple[str, ...]]:
     """theta (n,) meeting sum theta = 2 pi - sum alpha, and the inequalities that could be held."""
     C, b = theta_matrix(rings)
     solver = NormalSolver(C)
@@ -235,7 +235,7 @@ def solve_theta(rings: Rings, *, convex_paper: bool = True) -> tuple[NDArray, fl
         rows, rhs = [], []
         if "Theta_range" in held:
             rows += [T, -T]
-            rhs += [lim - alpha, alpha]
+            rhs += [min(lim, turning_cap) - alpha, alpha]
         rows.append(F)
         rhs.append(np.zeros(F.shape[0]))
         if _feasible(x0, lo, hi, rows, rhs):
@@ -317,13 +317,16 @@ def closure_system(rings: Rings, theta: NDArray) -> tuple[sp.csr_matrix, NDArray
     return A, d, phi
 
 
-def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05) -> tuple[NDArray, NDArray, float, dict]:
+def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple[float, ...] = (1.0,),
+            judge=None) -> tuple[NDArray, NDArray, float, dict]:
     """Widths w (n,) and w(b, a) (E_int,): closure, both ends >= 0, least tuck area.
 
     Phase 1 maximises sum of t_k, t_k = min(width of tuck end k, ``margin`` x mean edge
     length) over the tuck ends at interior vertices (ends the closure forces to 0 stay
     0); phase 2 minimises the tuck area sum l cos(theta/2) (w + w_far)/2 keeping every
-    end >= t_k / 2. Returns (w, w_far, closure residual, info).
+    end >= t_k / 2. Of the blends ``share`` x least-area + (1 - share) x widest, the
+    first with ``judge(w, w_far) == 0`` (else the smallest) is kept.
+    Returns (w, w_far, closure residual, info).
     """
     A, d, _ = closure_system(rings, theta)
     n_int = len(rings.interior_edges)
@@ -374,10 +377,22 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05) -> tuple[NDAr
     weight = np.concatenate([ell * np.cos(0.5 * theta[:n_int]), np.full(n - n_int, 0.5 * float(ell.mean()))])
     res2 = linprog(weight, A_ub=G if k else None, b_ub=(h - 0.5 * t) if k else None,
                    A_eq=A, b_eq=d, bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None))), method="highs")
-    y = res2.x if res2.status == 0 else res.x[:n]
+    wide = res.x[:n]
+    least = res2.x if res2.status == 0 else wide
     solver = NormalSolver(A, eps=1e-12 * float((A.multiply(A)).sum() / max(A.shape[0], 1)))
-    y = solver.project(y, d, iterations=5)
     A_all, d_all, _ = closure_system(rings, theta)
+    best = None
+    # blends of the least-area and the widest solutions (both feasible, so every blend is):
+    # keep the one whose vertex-tucking molecules have the fewest invalid crease layouts
+    for share in blends:
+        y = solver.project(share * least + (1 - share) * wide, d, iterations=5)
+        bad = 0 if judge is None else judge(y, y[:n_int] + delta)
+        if best is None or bad < best[0]:
+            best = (bad, share, y)
+        if bad == 0:
+            break
+    bad, share, y = best
+    info["least_area_share"] = share
     residual = float(np.abs(A_all @ y - d_all).max(initial=0.0))
     return y, y[:n_int] + delta, residual, info
 
@@ -400,7 +415,12 @@ def layout(surface: Surface, *, convex_paper: bool = True, margin: float = 0.05)
     if len(rings.boundary_vertices) == 0:
         raise InputError("a closed surface has no outside gap: theta cannot close (open it with a cut)")
     theta, theta_res, held = solve_theta(rings, convex_paper=convex_paper)
-    w, w_far, w_res, info = solve_w(rings, theta, margin=margin)
+    from fabkit.origamizer.crease_pattern import invalid_molecules
+
+    def judge(w: NDArray, w_far: NDArray) -> int:
+        return invalid_molecules(rings, theta, Layout(rings, theta, w, w_far, 0.0, 0.0, ()).w_of_slot())
+
+    w, w_far, w_res, info = solve_w(rings, theta, margin=margin, blends=(1.0, 0.5, 0.25, 0.0), judge=judge)
     ineq = inequality_report(rings, theta, w, w_far)
     return Layout(rings, theta, w, w_far, theta_res, w_res, held, {**ineq, **info})
 
