@@ -21,6 +21,8 @@ from thick_panels.plies import BOTTOM_COLOR, TOP_COLOR, PanelSet, Ply, Side, ply
 if TYPE_CHECKING:  # pragma: no cover
     import build123d
 
+    from thick_panels.step import StepSolid
+
 PathLike = Union[str, os.PathLike]
 
 CADQUERY_HINT = "pip install 'fabkit[cadquery]'"
@@ -165,6 +167,28 @@ def assembly(panel_set: PanelSet, state: FoldedState | None = None, label: str =
     return Compound(children=placed_solids(panel_set, state), label=label)
 
 
+class _NeedsFusion(Exception):
+    """A ply of several pieces: the direct STEP writer cannot take it."""
+
+
+def step_solids(panel_set: PanelSet, rot: NDArray, trans: NDArray, a: int, b: int) -> list["StepSolid"]:
+    """Plies ``a..b-1`` placed by ``rot`` (Q, 3, 3), ``trans`` (Q, 3) as :class:`thick_panels.step.StepSolid`.
+
+    Raises:
+        _NeedsFusion: a ply has several pieces (its fusion needs OpenCascade).
+    """
+    from thick_panels.step import StepSolid
+
+    out = []
+    for i in range(a, b):
+        ply = panel_set.plies[i]
+        if len(ply.pieces) != 1:
+            raise _NeedsFusion(ply.label)
+        (v, f), = ply.pieces
+        out.append(StepSolid(v @ rot[i].T + trans[i], f, ply.label, 0 if ply.side is Side.TOP else 1))
+    return out
+
+
 def export_step(
     panel_set: PanelSet,
     state: FoldedState | None,
@@ -172,20 +196,43 @@ def export_step(
     *,
     label: str = "panels",
     write_pcurves: bool = False,
+    writer: str = "auto",
+    workers: int | None = None,
 ) -> None:
     """Write the assembly at ``state`` to a STEP file (one product per ply, named and coloured), atomically.
 
-    ``write_pcurves`` adds the faces' parametric edge curves; they are optional
-    in STEP and every face here is planar (readers rebuild them), so they are
-    left out by default: it makes writing about twice as fast.
+    ``writer``: ``"direct"`` formats the polyhedral B-reps itself, chunks of
+    plies in ``workers`` processes (:mod:`thick_panels.step`; ``workers=1``
+    is the serial fallback); ``"occt"`` builds OpenCascade solids and uses
+    its STEP writer (about 5 ms a ply); ``"auto"`` (default) is direct unless
+    a ply has several pieces (a fusion). ``write_pcurves`` (OpenCascade only)
+    adds the faces' parametric edge curves; they are optional in STEP and
+    every face here is planar, so they are left out by default.
     """
-    from build123d import export_step as b3d_export_step
-
     from fabkit.io.atomic import atomic_path
 
     target = os.fspath(path)
     if not target.lower().endswith((".step", ".stp")):
         raise InputError("STEP files end in .step or .stp", where=target)
+    if writer not in ("auto", "direct", "occt"):
+        raise InputError(f"STEP writer must be 'auto', 'direct' or 'occt', not {writer!r}")
+    if writer != "occt":
+        from functools import partial
+
+        from thick_panels.step import write_step
+
+        rot, trans = ply_transforms(panel_set, state)
+        try:
+            with atomic_path(target) as tmp:
+                write_step(len(panel_set.plies), partial(step_solids, panel_set, rot, trans), tmp, name=label,
+                           colours=(TOP_RGB, BOTTOM_RGB), workers=workers)
+            return
+        except _NeedsFusion as err:
+            if writer == "direct":
+                raise InputError(f"ply {err} has several pieces and needs OpenCascade's fusion: "
+                                 "use writer='occt' or 'auto'") from None
+    from build123d import export_step as b3d_export_step
+
     compound = assembly(panel_set, state, label)
     with atomic_path(target) as tmp:
         if not b3d_export_step(compound, str(tmp), write_pcurves=write_pcurves):
