@@ -46,6 +46,8 @@ LINE_PIXELS = 2.0
 """Crease line width on screen, pixels."""
 TRIM_PERCENT = 90.0
 """Default trim percent of the thick panels: a fold to 100% (flat) leaves no thickness."""
+MESH_STYLE = {"flat_shading": True, "cast_shadow": False, "receive_shadow": False}
+"""Facets drawn flat; no shadows (they cost much in a browser without a GPU and say little here)."""
 PLAY_SECONDS = 4.0
 """Time the play button takes from flat to the motion's end."""
 
@@ -122,10 +124,13 @@ class Viewer:
     def _build_scene(self) -> None:
         scene = self.server.scene
         scene.set_up_direction("+z")
+        scene.configure_default_lights(cast_shadow=False)
+        scene.configure_environment_map(None)  # its maps take a browser without a GPU a minute
+        self.server.gui.configure_theme(show_share_button=False)  # sharing needs the network
         cp = self.vm.crease_pattern
         flat = self.layout.place_pattern(cp)
         tris = self.mesh.triangles.astype(np.uint32)
-        scene.add_mesh_simple("/pattern/sheet", flat, tris, color=PATTERN_RGB, side="double", flat_shading=True)
+        scene.add_mesh_simple("/pattern/sheet", flat, tris, color=PATTERN_RGB, side="double", **MESH_STYLE)
         colours = np.repeat(self.mesh.segment_rgb[:, None], 2, axis=1)
         lift = np.array([0.0, 0.0, 1e-3], dtype=np.float32)
         if len(self.mesh.segments):
@@ -133,7 +138,7 @@ class Viewer:
                                     thickness=LINE_PIXELS, thickness_units="screen")
         start = self.layout.place(self.vm.coords[0])
         self.sheet = scene.add_mesh_simple("/folded/sheet", start, tris, color=SHEET_RGB, side="double",
-                                           flat_shading=True)
+                                           **MESH_STYLE)
         self.creases = None
         if len(self.mesh.segments):
             self.creases = scene.add_line_segments("/folded/creases", start[self.mesh.segments], colours,
@@ -141,8 +146,9 @@ class Viewer:
         everything = np.vstack([flat, self.layout.place(self.vm.coords.reshape(-1, 3))])
         lo, hi = everything.min(axis=0), everything.max(axis=0)
         centre, radius = 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
-        self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.position = tuple(centre + radius * np.array([0.25, -1.45, 1.05]))
+        target = centre + np.array([0.3 * radius, 0.0, 0.0])  # the scene left of the controls
+        self.server.initial_camera.look_at = tuple(target)
+        self.server.initial_camera.position = tuple(target + radius * np.array([0.25, -1.5, 1.1]))
 
     # -------------------------------------------------------------- gui
     def _build_gui(self) -> None:
@@ -256,7 +262,7 @@ class Viewer:
                 ids, inverse = np.unique(tri, return_inverse=True)
                 self._strain_nodes.append(self.server.scene.add_mesh_simple(
                     f"/folded/strain/{k}", placed[ids], inverse.reshape(-1, 3).astype(np.uint32),
-                    color=strain_rgb(k), side="double", flat_shading=True))
+                    color=strain_rgb(k), side="double", **MESH_STYLE))
 
     def _clear_strain(self) -> None:
         for node in self._strain_nodes:
@@ -345,7 +351,7 @@ class Viewer:
         colours = {"top": TOP_RGB, "bottom": BOTTOM_RGB, "collision": COLLISION_RGB}
         for name, ids, tris in self._panels.groups(self._panel_red):
             node = self.server.scene.add_mesh_simple(f"/panels/{name}", moved[ids], tris.astype(np.uint32),
-                                                     color=colours[name], flat_shading=True)
+                                                     color=colours[name], **MESH_STYLE)
             self._panel_nodes.append((node, ids))
 
     # -------------------------------------------------------- collisions
