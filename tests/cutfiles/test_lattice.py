@@ -1,0 +1,141 @@
+"""Lattice nesting of congruent parts: congruence by hand, contact by hand, lattices checked independently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+
+from cutfiles.geometry import convex_pieces, ring, rotation
+from cutfiles.lattice import (
+    CONGRUENCE_TOL,
+    congruence_classes,
+    first_contact_x,
+    fit_rotation,
+    nfp_rings,
+    unit_lattices,
+)
+from cutfiles.nesting import nest
+from tests.oracles import area_outside
+
+TRIANGLE = np.array([[0.0, 0.0], [60.0, 0.0], [0.0, 45.0]])
+
+
+def _parallelogram(a: float = 30.0, b: float = 20.0, angle: float = 65.0) -> np.ndarray:
+    t = np.radians(angle)
+    return np.array([[0.0, 0.0], [a, 0.0], [a + b * np.cos(t), b * np.sin(t)], [b * np.cos(t), b * np.sin(t)]])
+
+
+def _independent_check(polys, placements, sheet, spacing, margin):
+    """Inside the sheet less its margin, rigidly moved, no two closer than the spacing (snap-rounded overlay)."""
+    by_sheet: dict[int, list] = {}
+    usable = shapely.box(margin, margin, sheet[0] - margin, sheet[1] - margin)
+    for poly, pl in zip(polys, placements):
+        placed = shapely.Polygon(pl.apply(np.asarray(poly.exterior.coords)))
+        assert abs(placed.area - poly.area) < 1e-9 * poly.area
+        assert area_outside(placed, usable) < 1e-9 * poly.area
+        by_sheet.setdefault(pl.sheet, []).append(placed)
+    for placed in by_sheet.values():
+        grown = [p.buffer(spacing / 2 * (1 - 1e-6), join_style="round") for p in placed]
+        tree = shapely.STRtree(grown)
+        a, b = tree.query(grown, predicate="intersects")
+        for i, j in zip(a[a < b], b[a < b]):  # boxes meet: the grown outlines may only touch
+            overlap = shapely.intersection(grown[i], grown[j], grid_size=1e-9).area
+            assert overlap < 1e-9, (i, j, overlap)
+    return by_sheet
+
+
+def test_fit_rotation_recovers_a_turn_and_a_shift_by_hand():
+    moved = np.roll(TRIANGLE @ rotation(30.0).T + (5.0, -2.0), 1, axis=0)  # other start vertex too
+    angle, offset, err = fit_rotation(TRIANGLE, moved)
+    assert angle == pytest.approx(30.0, abs=1e-9) and err < 1e-9
+    np.testing.assert_allclose(offset, (5.0, -2.0), atol=1e-9)
+
+
+def test_congruence_classes_take_turns_not_mirrors_and_keep_the_tolerance():
+    base = _parallelogram()
+    rng = np.random.default_rng(3)
+    rings = [base, base @ rotation(90.0).T + 7.0, base @ rotation(123.4).T - 50.0]
+    rings.append(ring(base * (-1.0, 1.0)))  # the mirror image: another shape (a ply's face matters)
+    rings.append(base + rng.uniform(-1, 1, base.shape) * CONGRUENCE_TOL / 2)  # within the tolerance
+    rings.append(base + np.array([[0, 0], [0, 0], [3 * CONGRUENCE_TOL, 0], [0, 0]]))  # beyond it
+    classes = congruence_classes(rings)
+    assert [list(c.members) for c in classes] == [[0, 1, 2, 4], [3], [5]]
+    c = classes[0]
+    for k, m in enumerate(c.members):  # member = R(angle) rep + offset, within the deviation
+        np.testing.assert_allclose(np.sort(rings[0] @ rotation(c.angles[k]).T + c.offsets[k], axis=0),
+                                   np.sort(rings[m], axis=0), atol=c.deviation + 1e-12)
+    assert 0 < c.deviation <= CONGRUENCE_TOL
+
+
+def test_first_contact_of_a_square_sliding_along_x_is_its_side():
+    square = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]])
+    assert first_contact_x(nfp_rings([square], [square])) == pytest.approx(10.0, abs=1e-6)
+    # an L of two pieces: sliding along x it first clears the long arm at 10
+    arm = np.array([[0.0, 4.0], [3.0, 4.0], [3.0, 12.0], [0.0, 12.0]])
+    assert first_contact_x(nfp_rings([square, arm], [square, arm])) == pytest.approx(10.0, abs=1e-6)
+
+
+def test_parallelograms_tile_the_sheet_by_the_closed_form():
+    # a parallelogram grown by s/2 (mitred) is a parallelogram: rows along its long side, a row
+    # every height, each as many as fit: floor((W - w)/L) + 1 by floor((H - h)/h) + 1
+    par = shapely.Polygon(_parallelogram())
+    grown = ring(np.asarray(par.buffer(1.5, join_style="mitre", mitre_limit=10).exterior.coords))
+    usable = np.array([3.5, 3.5, 596.5, 396.5])
+    best = unit_lattices(convex_pieces(shapely.Polygon(grown)), usable)[0]
+    e = np.roll(grown, -1, axis=0) - grown
+    side = np.abs(e[np.abs(e[:, 1]) < 1e-9, 0]).max()  # the long sides lie along x
+    height = np.ptp(grown[:, 1])
+    width = np.ptp(grown[:, 0])
+    expected = (int((593.0 - width) // side) + 1) * (int((393.0 - height) // height) + 1)
+    assert best.per_sheet >= expected
+    assert best.v1[0] * best.v2[1] == pytest.approx(shapely.Polygon(grown).area, rel=1e-6)  # a perfect tiling
+
+
+def test_triangles_pair_into_a_lattice_denser_than_one_by_one():
+    polys = [shapely.Polygon(TRIANGLE @ rotation(17.0 * k).T + (3.0 * k, -k)) for k in range(216)]
+    lat, n_lat = nest(polys, (600, 400), spacing=3, margin=5)
+    one, n_one = nest(polys, (600, 400), spacing=3, margin=5, lattice=False)
+    by_sheet = _independent_check(polys, lat, (600, 400), 3, 5)
+    _independent_check(polys, one, (600, 400), 3, 5)
+    assert n_lat < n_one, (n_lat, n_one)
+    assert len(by_sheet[0]) >= 100, len(by_sheet[0])  # 108 = 54 pairs (parallelograms) in rows; one by one 90
+    turns = {round(pl.angle % 360.0 - 17.0 * k % 360.0, 6) % 360.0 for k, pl in enumerate(lat)}
+    assert len(turns) >= 2  # half the parts turned half a turn against the other half
+
+
+def test_lattice_keeps_clear_of_parts_placed_first():
+    # a large odd part first (bottom-left), then 60 congruent squares: none may touch it
+    big = shapely.Polygon([(0, 0), (200, 0), (200, 30), (30, 150), (0, 150)])
+    squares = [shapely.box(0, 0, 40, 40)] * 60
+    polys = [big] + squares
+    placements, count = nest(polys, (400, 300), spacing=4, margin=5)
+    _independent_check(polys, placements, (400, 300), 4, 5)
+    assert count == 2
+
+
+def test_miura_plies_nest_as_lattices_with_their_ids_inside(tmp_path):
+    # a 4 x 6 Miura-ori in plywood: 48 plies in a few congruent classes, the interior ones as lattices
+    from cutfiles import get_material, layout_parts, parts_from_crease_pattern
+    from fabkit.patterns import miura
+
+    cp = miura(rows=4, cols=6, a=40.0, b=30.0, angle=65.0)
+    material = get_material("plywood")
+    parts = parts_from_crease_pattern(cp, 0.6 * cp.edges_foldAngle, thickness=material.thickness,
+                                      hinge=material.hinge_thickness)
+    layout = layout_parts(parts, material, (300, 200), crease_pattern=cp)
+    classes = congruence_classes([ring(np.asarray(it.footprint.exterior.coords)) for it in layout.items])
+    assert max(len(c.members) for c in classes) >= 8  # the lattice path runs
+    _independent_check([it.footprint for it in layout.items], layout.placements, (300, 200), layout.spacing,
+                       layout.margin)
+    outline = {it.id: shapely.Polygon(pl.apply(it.part.cut_frame()[0]))
+               for it, pl in zip(layout.items, layout.placements) if it.part is not None}
+    engraved = set()
+    for sheet in layout.sheets:
+        for path in sheet.paths:
+            if path.layer in ("ENGRAVE", "LABEL") and path.owner in outline:
+                assert outline[path.owner].contains(shapely.Polygon(path.points)), path.owner
+                if path.layer == "ENGRAVE":
+                    engraved.add(path.owner)
+    assert engraved == set(outline)  # every part carries its id (its panel's label) on its own outline
+    assert {p.panel for p in parts} == set(range(cp.num_faces))
