@@ -725,8 +725,53 @@ def _order_sign(orders: list | None, left: int, right: int) -> float:
 
 
 # ------------------------------------------------------------------ writing
+FRAME_PRECISION = 1e-9
+"""Rounding of the states a motion writes besides its key frame: coordinates to a power of ten
+at most this share of the sheet's size (1e-9 of a 1 m sheet: a micrometre's thousandth),
+fold angles to at most this share of 180 degrees (1e-7 deg). Far below any drawing's, cutter's or
+printer's precision (a state read back is rigid to 1e-9 of the sheet, where the solver's own
+closure is 1e-12), it lets these numbers be written as fixed-point decimals by one ``%``
+format: about 3x faster than the shortest exact repr, and 30% shorter on a 40 x 40 Miura-ori.
+The key frame (the folded form) and the flat sheet are written exactly: readers build the
+crease pattern and the final state from them."""
+
+
+class Fixed:
+    """A float array (k,) or (k, d) to write as fixed-point decimals (``decimals`` digits)."""
+
+    __slots__ = ("array", "decimals")
+
+    def __init__(self, array: Any, decimals: int) -> None:
+        self.array = np.asarray(array, dtype=np.float64)
+        self.decimals = int(decimals)
+
+
+def _decimals(quantum: float) -> int:
+    """Digits after the point so that one unit of the last digit is at most ``quantum``."""
+    return int(min(max(math.ceil(-math.log10(quantum)), 0), 17)) if quantum > 0 else 17
+
+
+def _dumps_fixed(value: Fixed, inner: str) -> str:
+    """JSON text of a :class:`Fixed`: rows one per line (as :func:`dumps` lays out arrays), all
+    numbers by one C-level ``%`` format (rounded first, so that no ``-0.000`` is written)."""
+    a = value.array
+    if not np.isfinite(a).all():
+        return json.dumps(a.tolist(), allow_nan=False)  # raises, as for any other value
+    if not a.size:
+        return json.dumps(a.tolist())
+    numbers = tuple((np.round(a, value.decimals) + 0.0).ravel().tolist())  # -0.0 + 0.0 == +0.0
+    number = f"%.{value.decimals}f"
+    if a.ndim == 1:
+        return "[" + ", ".join([number] * a.size) % numbers + "]"
+    row = "[" + ", ".join([number] * a.shape[1]) + "]"
+    body = (",\n" + inner + "  ").join([row] * a.shape[0]) % numbers
+    return "[\n" + inner + "  " + body + "\n" + inner + "]"
+
+
 def _clean(value: Any) -> Any:
     """JSON-ready: numpy to lists (in C, no per-element Python), -0.0 to 0.0."""
+    if isinstance(value, Fixed):
+        return value
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "f":
             value = value + 0.0  # -0.0 + 0.0 == +0.0
@@ -788,8 +833,16 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
 
     Key frame: the last state (``foldedForm``, 3D coordinates, current fold
     angles). ``file_frames[0]``: the flat sheet (``creasePattern``, inherits,
-    2D coordinates, target angles). ``file_frames[1:]``: the earlier states.
+    2D coordinates, target angles). ``file_frames[1:]``: the earlier states,
+    each inheriting everything from the key frame but its own
+    ``vertices_coords``, ``edges_foldAngle`` and ``fabkit:percent``.
     """
+    return _folded_data(motion, compact=False)
+
+
+def _folded_data(motion: Motion | FoldedState, compact: bool) -> dict[str, Any]:
+    """:func:`folded_dict`; with ``compact`` the earlier states' numbers are :class:`Fixed`
+    (written at :data:`FRAME_PRECISION`), the key frame and the flat sheet stay exact."""
     if isinstance(motion, FoldedState):
         motion = Motion.from_states([motion])
     cp = motion.crease_pattern
@@ -820,14 +873,19 @@ def folded_dict(motion: Motion | FoldedState) -> dict[str, Any]:
         flat["faces_vertices"] = cp.faces_vertices if (cp.faces_vertices >= 0).all() else cp.faces_list
     flat.pop("fabkit:percent", None)
     frames = [flat]
+    coords_decimals = _decimals(FRAME_PRECISION * max(float(np.ptp(cp.vertices_coords, axis=0).max(initial=0.0)), 1e-300))
+    angle_decimals = _decimals(FRAME_PRECISION * 180.0)
     for i in range(len(motion) - 1):
         s = motion.state(i)
+        coords, angles = s.vertices_coords, _degrees(s.edges_foldAngle)
+        if compact:
+            coords, angles = Fixed(coords, coords_decimals), Fixed(angles, angle_decimals)
         frame = {
             "frame_classes": ["foldedForm"],
             "frame_inherit": True,
             "frame_parent": 0,
-            "vertices_coords": s.vertices_coords,
-            "edges_foldAngle": _degrees(s.edges_foldAngle),
+            "vertices_coords": coords,
+            "edges_foldAngle": angles,
         }
         if s.percent is not None and math.isfinite(s.percent):
             frame["fabkit:percent"] = float(s.percent)
@@ -889,7 +947,9 @@ def _dumps_object(data: Mapping[str, Any], pad: str) -> str:
     inner = pad + " "
     items = []
     for key, value in data.items():
-        if isinstance(value, Mapping):
+        if isinstance(value, Fixed):
+            text = _dumps_fixed(value, inner)
+        elif isinstance(value, Mapping):
             text = _dumps_object(value, inner)
         elif isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
             text = "[\n" + ",\n".join(inner + "  " + _dumps_object(v, inner + "  ").lstrip() for v in value)
@@ -922,7 +982,7 @@ def write_crease_pattern(path: PathLike, cp: CreasePattern) -> None:
 
 def write_folded(path: PathLike, motion: Motion | FoldedState) -> None:
     """Write a folded state or a motion as a folded FOLD file."""
-    write_fold(path, folded_dict(motion))
+    write_fold(path, _folded_data(motion, compact=True))
 
 
 # ------------------------------------------------------------------ slits

@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from fabkit.errors import FabkitError, InputError, NotRigidlyFoldable, index_list
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern, Motion
 from fabkit.rigid.linkage import START_KEY, Linkage, linkage, source_id, source_ids
-from fabkit.rigid.positions import face_transforms, vertex_positions
+from fabkit.rigid.positions import face_transforms, motion_positions, vertex_positions
 from fabkit.rigid.solve import GramSolver, newton
 
 REUSE_RATE = 0.05
@@ -251,7 +251,7 @@ def _fold_sheet(
     if stats is not None:
         stats.update(counters, factorizations=GramSolver.factorizations - factorizations)
     angles = np.stack([lk.to_edges(v) for v in states])
-    coords = np.stack([_positions(cp, a, rigid_facets) for a in angles])
+    coords = motion_positions(cp, angles, rigid_facets=rigid_facets)
     return Motion(cp, coords, angles, marks)
 
 

@@ -152,6 +152,49 @@ def face_transforms(
     return R, t
 
 
+BATCH_FACES = 50_000
+"""Faces placed per pass of :func:`motion_positions` (states x faces)."""
+
+
+def motion_positions(
+    cp: CreasePattern, fold_angles: NDArray, *, rigid_facets: bool = False, batch: int | None = None
+) -> NDArray[np.float64]:
+    """Vertex positions (N, V, 3) of N states given by fold angles (N, E) radians.
+
+    The same placement as :func:`face_transforms` and :func:`vertex_positions`, done for
+    ``batch`` states at once: one pass over the tree's levels per batch, not per state
+    (default: about 50,000 faces per batch; on large sheets the work is the data's, not
+    the levels' loop, and one state at a time is as fast).
+    """
+    angles = np.asarray(fold_angles, dtype=np.float64).reshape(-1, cp.num_edges)
+    if batch is None:
+        batch = max(1, BATCH_FACES // max(cp.num_faces, 1))
+    tree = _tree(cp, rigid_facets)
+    h = hinges(cp, rigid_facets)
+    hinge_all = tree.hinge_order
+    var_of_hinge = (h.variables >= 0)[hinge_all]
+    edges = _hinge_edges(cp, rigid_facets)[hinge_all]
+    xyz = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)])
+    f = np.where(tree.vertex_face >= 0, tree.vertex_face, tree.root)
+    out = np.empty((len(angles), cp.num_vertices, 3))
+    k = len(hinge_all)
+    for start in range(0, len(angles), batch):
+        part = angles[start : start + batch]
+        n = len(part)
+        a = np.where(var_of_hinge[None], part[:, edges], 0.0)  # (n, k) in tree order
+        r_x, t_x = _hinge_transforms(h, np.tile(hinge_all, n), a.ravel(), np.tile(tree.forward_order, n))
+        r_x, t_x = r_x.reshape(n, k, 3, 3), t_x.reshape(n, k, 3)
+        R = np.zeros((n, cp.num_faces, 3, 3))
+        t = np.zeros((n, cp.num_faces, 3))
+        R[:, tree.root] = np.eye(3)
+        for (child, parent, _, _), sl in zip(tree.levels, tree.level_slices):
+            r_p = R[:, parent]
+            R[:, child] = r_p @ r_x[:, sl]
+            t[:, child] = (r_p @ t_x[:, sl, :, None])[..., 0] + t[:, parent]
+        out[start : start + n] = (R[:, f] @ xyz[None, :, :, None])[..., 0] + t[:, f]
+    return out
+
+
 def _hinge_edges(cp: CreasePattern, rigid_facets: bool) -> NDArray[np.int64]:
     """Crease-pattern edge of each hinge (interior edges, then seam edge a)."""
     from fabkit.rigid.linkage import _seams

@@ -1,4 +1,5 @@
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -162,3 +163,41 @@ def test_bad_face_lists_are_named(faces, message):
     data = {"vertices_coords": [[0, 0], [1, 0], [1, 1], [0, 1]], "faces_vertices": faces}
     with pytest.raises((InvalidPattern, FileFormatError), match=message):
         fold.read_crease_pattern(data)
+
+
+def test_motion_frames_are_compact_fixed_point_and_read_back_within_the_precision(tmp_path):
+    # a square folded about its middle crease x = 1: every state has a closed form
+    cp, _ = valley_fold_square()
+    half_turns = [0.25, 0.5, 0.75]
+    states = []
+    for k, share in enumerate(half_turns):
+        angle = share * np.pi
+        angles = np.r_[np.zeros(6), angle]
+        coords = np.column_stack([cp.vertices_coords, np.zeros(6)])
+        right = coords[:, 0] > 1.0 + 1e-12  # the half beyond the crease x = 1 turns about it
+        x = coords[right, 0] - 1.0
+        coords[right, 0] = 1.0 + x * np.cos(angle)
+        coords[right, 2] = x * np.sin(angle)
+        states.append(FoldedState(cp, coords, angles, 100.0 * share))
+    fold.write_folded(tmp_path / "m.fold", Motion.from_states(states))
+    text = (tmp_path / "m.fold").read_text()
+    raw = json.loads(text)
+    earlier = raw["file_frames"][1]
+    assert earlier["frame_inherit"] is True and earlier["frame_parent"] == 0
+    assert set(earlier) == {"frame_classes", "frame_inherit", "frame_parent", "vertices_coords", "edges_foldAngle", "fabkit:percent"}
+    size = float(np.ptp(cp.vertices_coords, axis=0).max())
+    decimals = fold._decimals(fold.FRAME_PRECISION * size)
+    assert 10.0 ** -decimals <= fold.FRAME_PRECISION * size < 10.0 ** (1 - decimals)
+    assert f"{np.cos(np.pi / 4) + 1.0:.{decimals}f}" in text  # fixed point, this many digits
+    assert re.search(r"-0\.0*[,\]\s]", text) is None  # no negative zeros
+    cp2, back = fold.read_folded(tmp_path / "m.fold")
+    assert [s.percent for s in back] == [25.0, 50.0, 75.0]
+    for want, got in zip(states[:-1], back[:-1]):
+        assert np.abs(got.vertices_coords - want.vertices_coords).max() <= 0.5 * 10.0 ** -decimals + 1e-15
+        np.testing.assert_allclose(got.edges_foldAngle, want.edges_foldAngle, rtol=0, atol=np.radians(1e-7))
+    np.testing.assert_array_equal(back[-1].vertices_coords, states[-1].vertices_coords)  # the key frame: exact
+    np.testing.assert_array_equal(back[-1].edges_foldAngle, states[-1].edges_foldAngle)
+    np.testing.assert_array_equal(cp2.vertices_coords, cp.vertices_coords)
+    # folded_dict stays plain JSON (full precision) for callers that encode it themselves
+    plain = fold.folded_dict(Motion.from_states(states))
+    assert json.loads(json.dumps(plain))["file_frames"][1]["vertices_coords"] == states[0].vertices_coords.tolist()
