@@ -61,6 +61,9 @@ class CollisionReport:
         pairs: the colliding pairs at that state.
         candidate_pairs: pairs that reached the narrow phase, over all states.
         threshold: :data:`CONTACT_VOLUME` used.
+        narrow_per_state, colliding_per_state: (S,) pairs tested in the narrow
+            phase and pairs found colliding at each state checked (the rest of
+            the narrow pairs only touch).
     """
 
     percents: NDArray[np.float64]
@@ -70,6 +73,8 @@ class CollisionReport:
     candidate_pairs: int = 0
     threshold: float = CONTACT_VOLUME
     last_free_percent: float | None = None
+    narrow_per_state: NDArray[np.int64] | None = None
+    colliding_per_state: NDArray[np.int64] | None = None
 
     @property
     def ok(self) -> bool:
@@ -287,6 +292,7 @@ def check_collisions(
     *,
     threshold: float = CONTACT_VOLUME,
     progress: Callable[[int, int], None] | None = None,
+    every_state: bool = False,
 ) -> CollisionReport:
     """Check the plies for interpenetration over a motion (or one state).
 
@@ -297,26 +303,40 @@ def check_collisions(
             one always included).
         threshold: contact volume fraction (see :data:`CONTACT_VOLUME`).
         progress: called with (states done, states total).
+        every_state: go on past the first colliding state (the report's
+            ``pairs`` are still those of the first), e.g. to time them all.
 
     Returns:
-        The report; checking stops at the first colliding state.
+        The report; checking stops at the first colliding state unless ``every_state``.
     """
     if isinstance(motion, FoldedState):
         motion = Motion.from_states([motion])
     scene = _Scene(panel_set)
     idx = sample_states(motion, samples)
-    checked = []
+    checked: list[float] = []
+    narrow: list[int] = []
+    colliding: list[int] = []
     last_free = None
+    first: tuple[float, int, tuple[CollidingPair, ...]] | None = None
     for n, i in enumerate(idx):
         checked.append(_percent(motion, int(i)))
+        before = scene.candidates
         hits = scene.collisions(motion.state(int(i)), threshold)
+        narrow.append(scene.candidates - before)
+        colliding.append(len(hits))
         if progress is not None:
             progress(n + 1, len(idx))
-        if hits:
-            return CollisionReport(np.array(checked), _percent(motion, int(i)), int(i), tuple(hits),
-                                   scene.candidates, threshold, last_free)
-        last_free = checked[-1]
-    return CollisionReport(np.array(checked), None, None, (), scene.candidates, threshold, last_free)
+        if hits and first is None:
+            first = (checked[-1], int(i), tuple(hits))
+            if not every_state:
+                break
+        if first is None:
+            last_free = checked[-1]
+    per_state = (np.array(narrow, dtype=np.int64), np.array(colliding, dtype=np.int64))
+    if first is None:
+        return CollisionReport(np.array(checked), None, None, (), scene.candidates, threshold, last_free, *per_state)
+    return CollisionReport(np.array(checked), first[0], first[1], first[2], scene.candidates, threshold, last_free,
+                           *per_state)
 
 
 @dataclass(frozen=True)

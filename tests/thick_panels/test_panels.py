@@ -149,6 +149,21 @@ def test_single_hinge_touches_at_its_limit_and_overlaps_beyond(style):
     assert over.pairs[0].volume > 100 * CONTACT_VOLUME * ps.plies[top0].volume
 
 
+def test_every_state_counts_narrow_and_colliding_pairs_past_the_limit():
+    # two plies trimmed for LIMIT: states up to LIMIT only touch (narrow phase, no collision), beyond collide
+    cp = hinge_pattern(40, 30, 60)
+    ps = build_panels(cp, 5.0, style="tapered", fold_range=np.r_[np.zeros(6), LIMIT])
+    angles = np.r_[np.linspace(0, LIMIT, 5), LIMIT + np.radians([1.0, 3.0, 6.0])]
+    motion = hinge_motion(cp, angles)
+    full = check_collisions(ps, motion, samples=len(angles), every_state=True)
+    first = check_collisions(ps, motion, samples=len(angles))
+    assert full.colliding_per_state.tolist() == [0, 0, 0, 0, 0, 1, 1, 1]
+    assert full.narrow_per_state[-3:].tolist() == [1, 1, 1] and full.narrow_per_state[0] == 0
+    assert (full.first_state, full.first_percent) == (first.first_state, first.first_percent) == (5, first.percents[5])
+    assert len(first.percents) == 6 and len(full.percents) == 8
+    assert full.pairs[0].volume == pytest.approx(first.pairs[0].volume)
+
+
 def test_until_collision_finds_the_fold_limit():
     cp = hinge_pattern(40, 30, 60)
     ps = build_panels(cp, 5.0, fold_range=np.r_[np.zeros(6), LIMIT])
