@@ -65,6 +65,10 @@ DECREMENT_TOLERANCE = 1e-10
 """Newton stops after a full step whose decrement -g.d/2 is below this times the load's
 reference energy (sum K rest^2 / 2): the error left is of the order of its square."""
 
+STEP_DECREMENT_TOLERANCE = 1e-6
+"""The same between frames, where a load step only carries the path to the next one (a
+chord step's decrement counts there as it is)."""
+
 LIMIT_SLACK = 1e-4
 """Radians: the line search accepts no step that takes a crease further than this (or than it
 already is) onto the wrong side of flat, or a hinge beyond +-pi: creases keep their signs."""
@@ -189,7 +193,7 @@ def _direction(H: sp.csc_matrix, g: NDArray, factor: Factor, mu: float) -> tuple
 
 def _newton(
     model: BarHinge, x: NDArray, load: Load, reference: NDArray, settings: Newton, scale: float,
-    factor: Factor | None = None, chord_first: bool = False,
+    factor: Factor | None = None, chord_first: bool = False, tolerance: float = DECREMENT_TOLERANCE,
 ) -> tuple[NDArray, NDArray, int, list[float], bool]:
     """Minimise the energy from x (V, 3). Returns x, unwrapped angles, iterations, energies, converged.
 
@@ -260,7 +264,8 @@ def _newton(
         chord_ok = True
         x = y
         reference = rho
-        if alpha == 1.0 and -0.5 * slope <= DECREMENT_TOLERANCE * e_ref * (CHORD_STRICTER if chord else 1.0):
+        strict = CHORD_STRICTER if chord and tolerance < STEP_DECREMENT_TOLERANCE else 1.0
+        if alpha == 1.0 and -0.5 * slope <= tolerance * e_ref * strict:
             # Newton decrement at rounding level: this full step was the last useful one
             energies.append(ey)
             converged = True
@@ -429,7 +434,10 @@ def _load_for_percent(
     for update in range(MAX_LOAD_UPDATES):
         lam = float(np.clip(lam, 1e-6, MAX_LOAD))
         rest = np.clip(target * lam, -np.pi, np.pi)
-        x, reference, it, es, _ = _newton(model, x, Load(rest), reference, settings, scale, factor, update > 0)
+        x, reference, it, es, _ = _newton(
+            model, x, Load(rest), reference, settings, scale, factor, update > 0,
+            STEP_DECREMENT_TOLERANCE if tolerance >= 1.0 else DECREMENT_TOLERANCE,
+        )
         iterations += it
         energies.append(es)
         reached = float((reference[creases] / target[creases]).max())
