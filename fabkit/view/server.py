@@ -126,6 +126,8 @@ class Viewer:
         scene.set_up_direction("+z")
         scene.configure_default_lights(cast_shadow=False)
         scene.configure_environment_map(None)  # its maps take a browser without a GPU a minute
+        scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 165),
+                                   intensity=1.2, position=(0.0, 0.0, 1.0))  # sheets' undersides not black
         self.server.gui.configure_theme(show_share_button=False)  # sharing needs the network
         cp = self.vm.crease_pattern
         flat = self.layout.place_pattern(cp)
@@ -245,17 +247,19 @@ class Viewer:
             self.pushes += 1
 
     def _push_sheet(self, placed: NDArray[np.float32]) -> None:
-        strain = strain_at(self.vm, self.percent) if self.show_strain else None
+        """The folded sheet (hidden under thick panels), plain or in strain colours, and its creases."""
         if self.creases is not None:
             self.creases.points = placed[self.mesh.segments]
-        if strain is None:
-            self._clear_strain()
-            self.sheet.visible = True
-            self.sheet.vertices = placed
-            return
-        self.sheet.visible = False
-        steps = strain_bins(strain, float(self.vm.strain.max()))[self.mesh.triangle_faces]
+        strain = strain_at(self.vm, self.percent) if self.show_strain and not self.show_panels else None
         self._clear_strain()
+        plain = strain is None and not self.show_panels
+        if self.sheet.visible != plain:
+            self.sheet.visible = plain
+        if plain:
+            self.sheet.vertices = placed
+        if strain is None:
+            return
+        steps = strain_bins(strain, float(self.vm.strain.max()))[self.mesh.triangle_faces]
         for k in range(STRAIN_BINS):
             tri = self.mesh.triangles[steps == k]
             if len(tri):
@@ -319,7 +323,6 @@ class Viewer:
                         self.gui["panels"].value = False
                     on = False
             self.show_panels = on
-            self.sheet.visible = not on and not self._strain_nodes
             self._make_panel_nodes()
             self.set_percent(self.percent)
 

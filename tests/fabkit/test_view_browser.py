@@ -151,8 +151,9 @@ def _open(browser, url: str):  # noqa: ANN001, ANN202
     return page, errors
 
 
-def _drive_slider(browser, served: Served, shots: Path, name: str) -> tuple[str, str]:  # noqa: ANN001
-    """Open the viewer, screenshot at 0%, click the slider at 70% of its track, screenshot; the readouts."""
+def _drive_slider(browser, served: Served, shots: Path, name: str, panels: bool = False) -> tuple[str, str]:  # noqa: ANN001
+    """Open the viewer, screenshot at 0%, click the slider at 70% of its track, screenshot (and with
+    ``panels`` switch on the thick panels and the collision check); the readouts at 0% and 70%."""
     page, errors = _open(browser, served.url)
     try:
         page.get_by_text("state:").wait_for()
@@ -170,6 +171,13 @@ def _drive_slider(browser, served: Served, shots: Path, name: str) -> tuple[str,
         _check_picture(rgb0, f"{name} at 0%")
         _check_picture(rgb70, f"{name} at 70%")
         assert np.abs(rgb70 - rgb0).mean() > 0.5, "the picture did not change when the slider moved"
+        if panels:  # the thick panels toggle, then the collision check (trimmed for 90%: they collide beyond)
+            page.get_by_role("checkbox", name="thick panels").check()
+            thick = _settled_screenshot(page, shots / f"{name}-70-panels.png", differs_from=rgb70)
+            _check_picture(thick, f"{name} thick panels at 70%")
+            assert np.abs(thick - rgb70).mean() > 0.5, "the thick panels did not appear"
+            page.get_by_role("checkbox", name="collisions").check()
+            page.get_by_text("first collision at").wait_for()
         assert not errors, f"console errors: {errors}"
         return flat, folded
     finally:
@@ -184,7 +192,7 @@ def test_miura_slider_folds_the_sheet(browser, tmp_path):
     served = Served(["miura.fold", "--frames", "20"], tmp_path)
     try:
         assert "rigid model" in served.line
-        flat, folded = _drive_slider(browser, served, tmp_path, "miura")
+        flat, folded = _drive_slider(browser, served, tmp_path, "miura", panels=True)
     finally:
         served.stop()
     assert _percent(flat) == 0.0 and _height(flat) == 0.0
