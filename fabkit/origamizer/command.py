@@ -1,15 +1,146 @@
-"""Body of ``fabkit origamize`` (registered in fabkit.cli)."""
+"""Body of ``fabkit origamize`` (registered in fabkit.cli): mesh -> crease pattern (+ folded form, pictures)."""
 
 from __future__ import annotations
 
+import math
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Optional
 
+import numpy as np
+
 from fabkit.errors import InputError
+
+
+def parse_cut(text: Optional[str]) -> object:
+    """``--cut``: None, ``"auto"`` or ``"V1,V2,...;W1,W2,..."`` -> vertex paths."""
+    if text is None:
+        return None
+    if text.strip().lower() == "auto":
+        return "auto"
+    paths = []
+    for part in text.split(";"):
+        try:
+            path = [int(t) for t in part.split(",") if t.strip()]
+        except ValueError:
+            raise InputError(f"expected 'auto' or vertex paths like 0,4,7;2,5, got {text!r}", where="--cut") from None
+        if len(path) < 2:
+            raise InputError(f"a cut path needs two vertices or more, got {part!r}", where="--cut")
+        paths.append(path)
+    return paths
+
+
+@dataclass(frozen=True)
+class Result:
+    """Everything one Origamizer run made."""
+
+    surface: object
+    layout: object
+    sheet: object
+    summary: dict
+
+
+def origamize(surface, *, cut=None, margin: float = 0.05, where: str = "mesh", progress=None) -> Result:
+    """Surface -> layout -> crease pattern, with the measured checks in ``summary``."""
+    from fabkit import checks
+    from fabkit.origamizer.crease_pattern import build_sheet
+    from fabkit.origamizer.layout import layout
+    from fabkit.origamizer.mesh import prepare
+
+    say = progress or (lambda text: None)
+    disk, info = prepare(surface, cut=cut, where=where)
+    say(f"layout: {disk.num_faces} faces, {disk.num_vertices} vertices")
+    lay = layout(disk, margin=margin)
+    say("crease pattern")
+    sheet = build_sheet(disk, lay)
+    cp = sheet.cp
+    mol = set(sheet.molecule_vertices.tolist())
+    kaw = checks.kawasaki(cp)
+    mae = checks.maekawa(cp)
+    kaw_bad = [int(v) for v in kaw.failing if int(v) in mol]
+    mae_bad = [int(v) for v in mae.failing if int(v) in mol]
+    kaw_vals = kaw.values[np.isin(kaw.items, list(mol))] if mol else np.zeros(0)
+    area = disk.area()
+    summary = {
+        **info,
+        "faces": disk.num_faces,
+        "theta_residual": lay.theta_residual,
+        "w_residual": lay.w_residual,
+        "held": list(lay.held),
+        **lay.inequalities,
+        **sheet.report,
+        "molecule_vertices": len(mol),
+        "kawasaki_failing": kaw_bad,
+        "kawasaki_worst_deg": float(kaw_vals.max(initial=0.0)),
+        "maekawa_failing": mae_bad,
+        "surface_area": area,
+        "efficiency": area / sheet.report["area_paper"],
+    }
+    return Result(disk, lay, sheet, summary)
 
 
 def run(mesh: Path, output: Path, *, folded: Optional[Path] = None, svg: Optional[Path] = None,
         png: Optional[Path] = None, cut: Optional[str] = None, margin: float = 0.05) -> Iterator[str]:
     """Run Origamizer on ``mesh``; yields the summary lines."""
-    raise InputError("origamize is not finished yet")
-    yield ""  # pragma: no cover
+    from fabkit.io import write
+    from fabkit.origamizer.mesh import read_mesh
+
+    if Path(output).suffix.lower() != ".fold":
+        raise InputError(f"writes a FOLD file (.fold), got {str(output)!r}", where="-o")
+    if folded is not None and Path(folded).suffix.lower() != ".fold":
+        raise InputError(f"writes a FOLD file (.fold), got {str(folded)!r}", where="--folded")
+    if svg is not None and Path(svg).suffix.lower() != ".svg":
+        raise InputError(f"draws an .svg, got {str(svg)!r}", where="--svg")
+    if png is not None and Path(png).suffix.lower() != ".png":
+        raise InputError(f"draws a .png, got {str(png)!r}", where="--png")
+    if not (math.isfinite(margin) and 0.0 < margin <= 1.0):
+        raise InputError(f"must be in (0, 1], got {margin:g}", where="--margin")
+    tty = sys.stderr.isatty()
+
+    def progress(text: str) -> None:
+        if tty:
+            print(f"origamize: {text}", file=sys.stderr, flush=True)
+
+    surface = read_mesh(mesh)
+    result = origamize(surface, cut=parse_cut(cut), margin=margin, where=str(mesh), progress=progress)
+    s = result.summary
+    write(output, result.sheet.cp)
+    state = None
+    fold_report: dict = {}
+    if folded is not None or png is not None:
+        from fabkit.origamizer.folded import fold
+
+        progress("folded form")
+        state, fold_report = fold(result.surface, result.layout, result.sheet)
+    if folded is not None:
+        write(folded, state)
+    name = Path(mesh).name
+    if svg is not None or png is not None:
+        from fabkit.render import render_crease_pattern, render_folded
+
+        for path in (svg, png):
+            if path is not None:
+                render_crease_pattern(result.sheet.cp, path, title=f"{name} (origamized)")
+        if png is not None and state is not None:
+            render_folded(state, Path(png).with_name(Path(png).stem + "-folded.png"), title=f"{name} (folded)",
+                          show_percent=False)
+    parts = [
+        f"{s['faces']} faces" + (f" (cut along {s['cut_edges']} edges)" if s["cut_edges"] else "")
+        + (f", {s['split_faces']} non-convex faces split" if s["split_faces"] else ""),
+        f"residuals theta {s['theta_residual']:.1e} w {s['w_residual']:.1e} placement {s['consistency']:.1e}",
+        f"inequalities held: {', '.join(s['held']) or 'none'}",
+        f"vertex molecules {s['vertex_molecules']} ({s['fallback_molecules']} without a valid bisector layout)",
+        f"Kawasaki {'ok' if not s['kawasaki_failing'] else str(len(s['kawasaki_failing'])) + ' failing'}"
+        f" and Maekawa {'ok' if not s['maekawa_failing'] else str(len(s['maekawa_failing'])) + ' failing'}"
+        f" at {s['molecule_vertices']} molecule vertices",
+        f"efficiency {s['efficiency']:.3f} (surface {s['surface_area']:.4g} / paper {s['area_paper']:.4g})",
+    ]
+    if fold_report:
+        parts.append(
+            f"folded: faces exact to {fold_report['face_copy_error']:.1e}, edge tucks {fold_report['edge_tuck_strain']:.1e}, "
+            f"vertex tucks approximate (strain {fold_report['vertex_molecule_strain']:.2g}), "
+            f"{fold_report['penetrating_segments']} tuck segments cross the surface"
+        )
+    shown = ", ".join(str(p) for p in (output, folded, svg, png) if p is not None)
+    yield f"{mesh}: origamized: " + "; ".join(parts) + f" -> {shown}"

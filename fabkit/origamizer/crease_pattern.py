@@ -91,7 +91,8 @@ def surface_fold_angles(surface: Surface, he: HalfEdges) -> NDArray[np.float64]:
     # angle from nf to ng about the edge direction (f on the left of origin -> target)
     sin = np.einsum("ij,ij->i", np.cross(nf, ng), e_dir)
     cos = np.einsum("ij,ij->i", nf, ng)
-    rho[he.edge[h]] = np.arctan2(sin, cos)  # valley positive: the faces turn toward the front
+    # valley positive (the faces turn toward the front): a cube's convex edge is -pi/2
+    rho[he.edge[h]] = -np.arctan2(sin, cos)
     return rho, normals
 
 
