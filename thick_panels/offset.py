@@ -58,13 +58,13 @@ class Lines:
 
         Vertex ``j`` is the intersection of lines ``cycle[j-1]`` and ``cycle[j]``.
         """
-        a, b = np.roll(cycle, 1), cycle
+        a, b = _prev(cycle), cycle
         return _intersect(self.normals[a], self.offsets[a] + self.speeds[a] * depth,
                           self.normals[b], self.offsets[b] + self.speeds[b] * depth)
 
     def velocities(self, cycle: NDArray[np.int64]) -> NDArray[np.float64]:
         """d(vertex)/d(depth) (m, 2) of a cycle's vertices."""
-        a, b = np.roll(cycle, 1), cycle
+        a, b = _prev(cycle), cycle
         return _intersect(self.normals[a], self.speeds[a], self.normals[b], self.speeds[b])
 
 
@@ -144,7 +144,22 @@ class Wavefront:
 def polygon_area(points: NDArray[np.float64]) -> float:
     """Signed shoelace area of a polygon (m, 2); positive when counter-clockwise."""
     x, y = points[:, 0], points[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return 0.5 * float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]) + x[-1] * y[0] - x[0] * y[-1])
+
+
+def _next(x: NDArray) -> NDArray:
+    """``x`` shifted along its first axis so that row ``i`` holds row ``i + 1`` (``np.roll(x, -1, 0)``, cheaper)."""
+    return np.concatenate((x[1:], x[:1]))
+
+
+def _prev(x: NDArray) -> NDArray:
+    """Row ``i`` holds row ``i - 1`` (``np.roll(x, 1, 0)``)."""
+    return np.concatenate((x[-1:], x[:-1]))
+
+
+def _cross2(a: NDArray, b: NDArray) -> NDArray:
+    """z of the cross products of 2D vectors (n, 2)."""
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
 
 
 def _intersect(n1: NDArray, c1: NDArray, n2: NDArray, c2: NDArray) -> NDArray[np.float64]:
@@ -176,16 +191,17 @@ def polygon_lines(polygon: ArrayLike, speeds: ArrayLike) -> tuple[Lines, NDArray
     if not (np.isfinite(k).all() and (k >= 0).all()):
         bad = int(np.flatnonzero(~np.isfinite(k) | (k < 0))[0])
         raise InputError(f"edge {bad} has setback speed {k[bad]:g}; speeds must be finite and >= 0")
-    d = np.roll(p, -1, axis=0) - p
-    length = np.linalg.norm(d, axis=1)
+    d = _next(p) - p
+    length = np.sqrt(np.einsum("ij,ij->i", d, d))
     scale = float(np.ptp(p, axis=0).max())
     if (length <= 1e-12 * scale).any():
         raise InputError(f"polygon edge {int(np.argmin(length))} has zero length")
     if polygon_area(p) <= 0:
         raise InputError("polygon is not counter-clockwise")
     u = d / length[:, None]
-    turn = np.cross(np.roll(u, 1, axis=0), u)  # turn at vertex i (from edge i-1 to edge i)
-    straight = (np.abs(turn) < COLLINEAR_TOLERANCE) & ((np.roll(u, 1, axis=0) * u).sum(axis=1) > 0)
+    u_prev = _prev(u)
+    turn = _cross2(u_prev, u)  # turn at vertex i (from edge i-1 to edge i)
+    straight = (np.abs(turn) < COLLINEAR_TOLERANCE) & ((u_prev * u).sum(axis=1) > 0)
     if straight.all():
         raise InputError("polygon is degenerate: all its vertices are collinear")
     # groups of collinear consecutive edges: a new group starts where the turn is real
@@ -265,7 +281,7 @@ def _next_event(lines: Lines, cycle: NDArray[np.int64], t: float, eps: float):
     n = lines.normals[cycle]
     u = np.column_stack([n[:, 1], -n[:, 0]])  # edge directions (counter-clockwise travel)
     # edge j runs from vertex j to vertex j + 1 along line cycle[j]
-    nxt = np.roll(np.arange(m), -1)
+    nxt = _next(np.arange(m))
     length = ((x[nxt] - x) * u).sum(axis=1)
     rate = ((v[nxt] - v) * u).sum(axis=1)
     best = None
@@ -277,8 +293,8 @@ def _next_event(lines: Lines, cycle: NDArray[np.int64], t: float, eps: float):
     if np.isfinite(when[j]):
         best = (float(when[j]), "edge", j)
     # split events: reflex vertex j (turn from line cycle[j-1] to cycle[j] is clockwise)
-    u_prev = np.roll(u, 1, axis=0)
-    reflex = np.flatnonzero(np.cross(u_prev, u) < -COLLINEAR_TOLERANCE)
+    u_prev = _prev(u)
+    reflex = np.flatnonzero(_cross2(u_prev, u) < -COLLINEAR_TOLERANCE)
     if len(reflex) and m > 3:
         k_all = np.arange(m)
         for j in reflex:
