@@ -244,6 +244,7 @@ class Viewer:
                         node.vertices = moved[ids]
                 if "readout" in self.gui:
                     self.gui["readout"].content = self._readout(state)
+            self.server.flush()  # send now, not at the end of viser's 1/60 s window
             self.pushes += 1
 
     def _push_sheet(self, placed: NDArray[np.float32]) -> None:
