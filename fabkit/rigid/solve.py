@@ -23,6 +23,10 @@ import scipy.sparse as sp
 
 EPS_RELATIVE = 1e-10
 
+INEXACT = 1e-2
+"""A corrector step solved iteratively is accurate to ``INEXACT * tol / error`` (relative), at
+least :attr:`GramSolver.inner_tol`: enough to bring the error under ``tol`` in one step."""
+
 JACOBIAN_AHEAD = 1e2
 """Newton evaluates the next Jacobian with the residual when ``JACOBIAN_AHEAD * err**2 > tol``
 (the next iterate is not expected to converge), saving a second pass over the loops."""
@@ -63,35 +67,43 @@ _MAX_ANALYSES = 8
 
 
 class _Cholmod:
-    """CHOLMOD LDL^T of an SPD matrix; ``solve(b)`` with b (k,)."""
+    """CHOLMOD LDL^T of ``A A^T + beta I`` (A (k, l) CSC); ``solve(b)`` with b (k,)."""
 
-    def __init__(self, matrix: sp.csc_matrix) -> None:
+    def __init__(self, a: sp.csc_matrix, beta: float) -> None:
         cholmod = _cholmod_module()
-        key = (matrix.shape, hash(matrix.indptr.tobytes()), hash(matrix.indices.tobytes()))
+        if not a.has_sorted_indices:
+            a = a.sorted_indices()
+        key = (a.shape, hash(a.indptr.tobytes()), hash(a.indices.tobytes()))
         symbolic = _ANALYSES.get(key)
         if symbolic is None:
-            symbolic = cholmod.analyze(matrix, mode="simplicial")
+            symbolic = cholmod.analyze_AAt(a, mode="simplicial", ordering_method="amd")
             if len(_ANALYSES) >= _MAX_ANALYSES:
                 _ANALYSES.pop(next(iter(_ANALYSES)))
             _ANALYSES[key] = symbolic
-        self._factor = symbolic.cholesky(matrix)
+        self._factor = symbolic.cholesky_AAt(a, beta=beta)
 
     def solve(self, b: NDArray) -> NDArray[np.float64]:
         return self._factor.solve_A(b)
 
 
-def factorise(matrix: sp.spmatrix):
-    """A factorisation of the symmetric positive definite ``matrix`` (k, k): an object with
-    ``solve(b)``. CHOLMOD or SuperLU by :func:`backend`; SuperLU also when CHOLMOD refuses."""
-    matrix = sp.csc_matrix(matrix)
+def factorise_gram(jacobian: sp.csr_matrix, normal: bool, eps: float):
+    """A factorisation (an object with ``solve(b)``) of ``J^T J + eps I`` (``normal``) or
+    ``J J^T + eps I``, by :func:`backend`.
+
+    CHOLMOD forms the product itself from ``J``, whose pattern is the same at every state of
+    a linkage, so its fill-reducing analysis (AMD) is done once and reused; SuperLU (also when
+    CHOLMOD refuses the matrix) factors the Gram matrix that scipy forms.
+    """
     if backend() == "cholmod":
-        matrix.sort_indices()
+        a = jacobian.T if normal else jacobian.tocsc()  # the transpose of a CSR is a CSC view
         try:
-            return _Cholmod(matrix)
+            return _Cholmod(sp.csc_matrix(a), eps)
         except Exception:  # noqa: BLE001 - CholmodError (not positive definite): SuperLU decides
             pass
     import scipy.sparse.linalg as spla
 
+    gram = (jacobian.T @ jacobian) if normal else (jacobian @ jacobian.T)
+    matrix = (gram + eps * sp.identity(gram.shape[0], format="csr")).tocsc()
     return spla.splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
@@ -112,22 +124,24 @@ class GramSolver:
 
     def __init__(self, jacobian: sp.csr_matrix) -> None:
         self.J = jacobian.tocsr()
-        self.JT = self.J.T.tocsr()
+        self.JT = self.J.T  # a CSC view
         self.J_factored, self.JT_factored = self.J, self.JT
         m, n = self.J.shape
         self.m, self.n = m, n
         self.normal = n <= m  # factor J^T J (n x n), else J J^T (m x m)
-        gram = (self.JT @ self.J) if self.normal else (self.J @ self.JT)
-        size = gram.shape[0]
-        diag = gram.diagonal()
-        self.eps = EPS_RELATIVE * max(float(diag.mean()) if size else 1.0, 1e-300)
+        size = n if self.normal else m
+        J = self.J if self.J.has_canonical_format else self.J.copy()
+        J.sum_duplicates()
+        trace = float(np.dot(J.data, J.data))  # the Gram matrix's trace
+        self.eps = EPS_RELATIVE * max(trace / size if size else 1.0, 1e-300)
         self._lu = None
         self.exact = True
         self.iterations = 0
         self.worst_iterations = 0
+        self._column_cache: dict = {}  # factorisation solves of unit columns, shared by rebinds
         if size:
             GramSolver.factorizations += 1
-            self._lu = factorise(gram + self.eps * sp.identity(size, format="csr"))
+            self._lu = factorise_gram(self.J, self.normal, self.eps)
 
     # ------------------------------------------------------------ rebinding
     def rebind(self, jacobian: sp.csr_matrix) -> "GramSolver":
@@ -135,10 +149,9 @@ class GramSolver:
         other = object.__new__(GramSolver)
         other.__dict__.update(self.__dict__)
         other.J = jacobian.tocsr()
-        other.JT = other.J.T.tocsr()
+        other.JT = other.J.T
         other.exact = False
         other.iterations = 0
-        other._column_cache = self.__dict__.setdefault("_column_cache", {})
         return other
 
     @property
@@ -155,31 +168,37 @@ class GramSolver:
             return self.JT @ (self.J @ y) + self.eps * y
         return self.J @ (self.JT @ y) + self.eps * y
 
-    def _solve(self, b: NDArray, column: NDArray | None = None) -> NDArray:
-        """Solve ``(G + c c^T) y = b`` (G the regularised Gram of this J; c optional)."""
+    def _solve(self, b: NDArray, column: NDArray | None = None, rtol: float | None = None) -> NDArray:
+        """Solve ``(G + c c^T) y = b`` (G the regularised Gram of this J; c optional); by
+        conjugate gradients to relative residual ``rtol`` (default :attr:`inner_tol`) when
+        the factorisation is of another Jacobian."""
         if self._lu is None:
             return np.zeros_like(b)
         if self.exact:
             y = self._lu.solve(b)
             if column is None:
                 return y
-            z = self._lu.solve(column)
+            z = self._solved_column(column)
             return y - z * ((column @ y) / (1.0 + column @ z))
         if column is None:
             apply = self._gram
             precond = self._precond
         else:
-            key = int(np.argmax(column))
-            cache = self.__dict__.setdefault("_column_cache", {})
-            if key not in cache:
-                cache[key] = self._precond(column)
-            zc = cache[key]
+            zc = self._solved_column(column)
             sc = 1.0 + column @ zc
             apply = lambda y: self._gram(y) + column * (column @ y)  # noqa: E731
             precond = lambda r: (lambda q: q - zc * ((column @ q) / sc))(self._precond(r))  # noqa: E731
-        return self._pcg(apply, precond, b)
+        return self._pcg(apply, precond, b, self.inner_tol if rtol is None else max(rtol, self.inner_tol))
 
-    def _pcg(self, apply, precond, b: NDArray) -> NDArray:
+    def _solved_column(self, column: NDArray) -> NDArray:
+        """The factorisation's solve of a unit ``column`` (n,), kept for later iterations."""
+        key = int(np.argmax(column))
+        z = self._column_cache.get(key)
+        if z is None:
+            z = self._column_cache[key] = self._precond(column)
+        return z
+
+    def _pcg(self, apply, precond, b: NDArray, rtol: float) -> NDArray:
         norm_b = float(np.linalg.norm(b))
         y = np.zeros_like(b)
         if norm_b == 0.0:
@@ -190,7 +209,7 @@ class GramSolver:
         rz = r @ z
         it = 0
         for it in range(1, self.max_inner + 1):
-            if np.linalg.norm(r) <= self.inner_tol * norm_b:
+            if np.linalg.norm(r) <= rtol * norm_b:
                 it -= 1
                 break
             q = apply(d)
@@ -206,20 +225,23 @@ class GramSolver:
         return y
 
     # ----------------------------------------------------------- operations
-    def min_norm(self, r: NDArray, extra: tuple[int, float] | None = None) -> NDArray[np.float64]:
+    def min_norm(
+        self, r: NDArray, extra: tuple[int, float] | None = None, rtol: float | None = None
+    ) -> NDArray[np.float64]:
         """``delta`` (n,) of least norm with ``J delta = r`` (least squares), and with
-        ``delta[c] = g`` as one more equation when ``extra = (c, g)``."""
+        ``delta[c] = g`` as one more equation when ``extra = (c, g)``. ``rtol``: the relative
+        accuracy enough for the caller (inexact Newton), where the solve is iterative."""
         if self.m == 0 and extra is None:
             return np.zeros(self.n)
         if self.normal:
             b = self.JT @ r if self.m else np.zeros(self.n)
             if extra is None:
-                return self._solve(b)
+                return self._solve(b, None, rtol)
             c, g = extra
             e = _unit(self.n, c)
-            return self._solve(b + g * e, e)
+            return self._solve(b + g * e, e, rtol)
         if extra is None:
-            return self.JT @ self._solve(r)
+            return self.JT @ self._solve(r, None, rtol)
         # bordered Gram [[K, J e], [e^T J^T, 1]]: eliminate the extra multiplier
         c, g = extra
         je = np.asarray(self.J[:, [c]].todense()).ravel()
@@ -300,7 +322,8 @@ def newton(
         if total <= tol:
             return x, it, total, solver
         prev = total
-        x = x - solver.min_norm(r, None if extra is None else (extra[0], -gap))
+        # inexact Newton: a step need only be as accurate as the tolerance asks of this error
+        x = x - solver.min_norm(r, None if extra is None else (extra[0], -gap), INEXACT * tol / total)
         # Newton contracts quadratically: the Jacobian is needed next unless this error squared is tiny
         r, jac = evaluate(x, JACOBIAN_AHEAD * total * total > tol)
     return x, it, np.inf, solver

@@ -486,3 +486,61 @@ def test_the_eggbox_cannot_leave_the_flat_sheet_and_is_told_why():
     miura_cp = miura(3, 3, a=20, b=20, angle=60)  # one straight line, one zigzag: no hint
     assert all(crossing_lines_hint(miura_cp, int(v)) == "" for v in miura_cp.interior_vertices)
     assert all(crossing_lines_hint(cp, int(v)) for v in cp.interior_vertices)
+
+
+# ------------------------------------------------------------ factorisations
+def _backends():
+    from fabkit.rigid import solve
+
+    names = ["superlu"]
+    if solve._cholmod_module() is not None:
+        names.append("cholmod")
+    else:
+        names.append(pytest.param("cholmod", marks=pytest.mark.skip(reason="scikit-sparse (CHOLMOD) is not installed")))
+    return names
+
+
+@pytest.mark.parametrize("backend", _backends())
+def test_min_norm_steps_match_the_dense_pseudo_inverse_with_either_factorisation(backend, monkeypatch):
+    from fabkit.rigid import solve
+
+    monkeypatch.setattr(solve, "BACKEND", backend)
+    assert solve.backend() == backend
+    cp = miura(3, 4, a=20, b=20, angle=60)
+    lk = linkage(cp)
+    x = lk.to_variables(fold(cp, 40).final.edges_foldAngle)
+    _, jac = lk.evaluate(x, True)  # rank-deficient: its null space is the motion
+    J = jac.toarray()
+    rng = np.random.default_rng(3)
+    r = J @ rng.normal(size=J.shape[1])  # consistent right-hand side
+    gs = solve.GramSolver(jac)
+    want = np.linalg.pinv(J) @ r
+    np.testing.assert_allclose(gs.min_norm(r), want, atol=1e-6 * np.abs(want).max())
+    # one more equation delta[c] = g: the least-norm solution of the stacked system
+    c, g = 5, 0.01
+    stacked = np.vstack([J, np.eye(J.shape[1])[c]])
+    want = np.linalg.pinv(stacked) @ np.r_[r, g]
+    np.testing.assert_allclose(gs.min_norm(r, (c, g)), want, atol=1e-6 * np.abs(want).max())
+    # a solver rebound to a nearby Jacobian solves iteratively, to the same answer
+    _, jac2 = lk.evaluate(x + 1e-3 * rng.normal(size=len(x)), True)
+    J2 = jac2.toarray()
+    r2 = J2 @ rng.normal(size=J2.shape[1])
+    want = np.linalg.lstsq(J2.T @ J2 + gs.eps * np.eye(J2.shape[1]), J2.T @ r2, rcond=None)[0]
+    np.testing.assert_allclose(gs.rebind(jac2).min_norm(r2), want, atol=1e-5 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("backend", _backends())
+def test_miura_folds_to_the_closed_form_with_either_factorisation(backend, monkeypatch):
+    from fabkit.rigid import solve
+
+    monkeypatch.setattr(solve, "BACKEND", backend)
+    cp = miura(5, 5, a=20, b=20, angle=60)
+    motion = fold(cp, 50, frames=3)
+    a = motion.final.edges_foldAngle
+    v = cp.edges_vertices
+    zigzag = np.isin(cp.edges_assignment, CREASES) & (v[:, 1] - v[:, 0] == 6)
+    straight = np.isin(cp.edges_assignment, CREASES) & ~zigzag
+    np.testing.assert_allclose(np.abs(a[zigzag]), np.pi / 2, atol=1e-10)
+    np.testing.assert_allclose(np.abs(np.tan(a[straight] / 2)), np.cos(np.radians(60)), atol=1e-10)
+    for k in range(len(motion)):
+        assert_rigid(motion.state(k))
