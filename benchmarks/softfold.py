@@ -162,8 +162,10 @@ def best_time(fn, repeat: int) -> tuple[float, float]:
 def session_table(repeat: int) -> None:
     """Slider re-solves of a SoftFoldSession at the sizes of Table 1 (ms: wall / CPU; aim 16 ms)."""
     print()
-    print("SoftFoldSession re-solves (ms, best of runs: wall / process CPU; aim: under 16 ms)")
-    head = f"{'figure':16s} {'#V':>5s} | {'one magnitude':>15s} {'every magnitude':>17s} {'one sharpness':>15s} | {'first state':>11s}"
+    print("SoftFoldSession re-solves (ms, best of runs: wall / process CPU; aim: under 16 ms). First move: the")
+    print("first change of a fold (its nodes' columns of the Woodbury update); one magnitude: the moves after it")
+    head = (f"{'figure':16s} {'#V':>5s} | {'first move':>15s} {'one magnitude':>15s} {'every magnitude':>17s} "
+            f"{'one sharpness':>15s} | {'first state':>11s}")
     print(head)
     print("-" * len(head))
     worst = 0.0
@@ -175,6 +177,7 @@ def session_table(repeat: int) -> None:
         mags = np.array([f.magnitude for f in fm.folds])
         sharp = np.array([f.sharpness for f in fm.folds])
         k0 = int(np.argmax(np.abs(mags)))
+        grab = best_time(lambda k: session.set_magnitude(k0, mags[k0] + math.radians(0.5)), 1)  # its columns
         one = best_time(lambda k: session.set_magnitude(k0, mags[k0] + math.radians(1 + k)), 2 * repeat)
         every = best_time(lambda k: session.set_magnitudes(mags + math.radians(1 + k) * np.sign(mags)), 2 * repeat)
         session.set_magnitudes(mags)
@@ -184,7 +187,7 @@ def session_table(repeat: int) -> None:
         session.set_sharpness(k0, sharp[k0])
         worst = max(worst, one[0])
         cell = lambda t: f"{1e3 * t[0]:6.1f} / {1e3 * t[1]:5.1f}"  # noqa: E731
-        print(f"{name:16s} {session.folder.mesh.num_vertices:5d} | {cell(one):>15s} {cell(every):>17s} "
+        print(f"{name:16s} {session.folder.mesh.num_vertices:5d} | {cell(grab):>15s} {cell(one):>15s} {cell(every):>17s} "
               f"{cell(sharpen):>15s} | {1e3 * first:11.1f}")
     print(f"slowest one-magnitude re-solve: {1e3 * worst:.1f} ms (aim: {1e3 * RESOLVE_AIM:g} ms, x{RESOLVE_AIM / worst:.2f})")
 

@@ -13,7 +13,12 @@ not touch:
 - the pair rotations ``Q_ab`` and the local offsets ``c_ab``, ``c_ba`` of
   the last state: after a change only the pairs at a node whose folding
   operation changed are recomputed (a hint's magnitude moves the field on
-  that hint's support only).
+  that hint's support only);
+- while the pairs changed since the last factorization touch at most
+  :data:`LOW_RANK_MAX` / 3 nodes (a slider on one hint), the frame solve is
+  that factorization updated by the Woodbury identity: its solves with those
+  nodes' unit vectors are kept, so a further move of the same slider costs two
+  triangular solves and a dense solve of the nodes' size, no factorization.
 
 Each state is the direct least-squares solution, the same as a cold
 :meth:`~fabkit.softfold.pipeline.SoftFolder.fold` with the same parameters
@@ -50,6 +55,11 @@ from fabkit.softfold.globalfold import (
 )
 from fabkit.softfold.operations import fold_points
 from fabkit.softfold.pipeline import SoftFolder, edge_fold_angles
+from fabkit.softfold.threads import single_threaded_blas
+
+LOW_RANK_MAX = 900
+"""Largest rank (3 per node of the pairs changed since the last factorization) solved by the
+Woodbury update of that factorization; beyond it the frame matrix is refactored."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,7 +72,9 @@ class SoftFoldState:
         vertex_positions: (V, 3) the folded sheet, the map's units.
         node_positions: (N, 3); ``frames`` (N, 3, 3) the nodes' rotations.
         frame_method: ``"tree"`` (a developable field: the breadth-first
-            frames are exact) or ``"direct"`` (the refactored frame matrix).
+            frames are exact), ``"direct"`` (the refactored frame matrix) or
+            ``"low-rank"`` (the last factorization updated for the pairs
+            changed since, exactly: Woodbury).
         changed_pairs: pairs whose rotation was recomputed for this state.
         seconds: wall time of the re-solve.
     """
@@ -152,6 +164,12 @@ class SoftFoldSession:
         self._upper_source = structure.ff[np.flatnonzero(keep)][index.data.astype(np.int64) - 1]
         self._fa_sel = [np.flatnonzero(structure.fa_cols == j) for j in range(3)]
         self._factor: _FrameFactor | None = None
+        self._base_Q = np.broadcast_to(np.eye(3), (n_pairs, 3, 3)).copy()  # the rotations factored
+        self._base_changed = np.zeros(n_pairs, dtype=bool)  # pairs whose rotation changed since
+        self._Z = np.zeros((len(structure.inverse), 0))  # columns H_0^-1 E_node, 3 per node
+        self._column_of = np.full(graph.num_nodes, -1, dtype=np.int64)  # node -> its first column in _Z
+        self._position = np.full(graph.num_nodes, -1, dtype=np.int64)  # node -> place in the frame order
+        self._position[np.arange(graph.num_nodes) != graph.anchor] = graph.frame_order
         self._upper_pattern = index
         self._Q = np.broadcast_to(np.eye(3), (n_pairs, 3, 3)).copy()
         self._c_ab = np.zeros((n_pairs, 3))
@@ -244,6 +262,7 @@ class SoftFoldSession:
         base = 9 * n + 9 * idx[:, None] + np.arange(9)
         self._values[base] = wq.reshape(-1, 9)
         self._values[base + 9 * P] = np.transpose(wq, (0, 2, 1)).reshape(-1, 9)
+        self._base_changed[idx] = True
         self._alpha, self._theta = alpha, theta
         return len(idx)
 
@@ -252,18 +271,80 @@ class SoftFoldSession:
         frames = _tree_frames_if_exact(graph, self._Q)
         if frames is not None:
             return frames, "tree"
+        m = len(structure.inverse)
+        vals = -self._values[structure.fa]
+        rhs = np.zeros((m, 3))
+        for j, sel in enumerate(self._fa_sel):
+            rhs[:, j] = np.bincount(structure.fa_rows[sel], vals[sel], minlength=m)
+        with single_threaded_blas():  # small dense products: waking BLAS threads costs more than they do
+            x = self._low_rank_solve(rhs)
+        if x is not None:
+            return _frames_from(graph, x, structure.inverse), "low-rank"
         data = self._values[self._upper_source]
         if self._factor is None:
             pattern = self._upper_pattern.copy()
             pattern.data = data.copy()
             self._factor = _FrameFactor(pattern)
         self._factor.refactor(data)
-        m = len(structure.inverse)
-        vals = -self._values[structure.fa]
-        rhs = np.zeros((m, 3))
-        for j, sel in enumerate(self._fa_sel):
-            rhs[:, j] = np.bincount(structure.fa_rows[sel], vals[sel], minlength=m)
+        self._base_Q = self._Q.copy()
+        self._base_changed[:] = False
+        self._column_of[:] = -1
         return _frames_from(graph, self._factor.solve(rhs), structure.inverse), "direct"
+
+    def _low_rank_solve(self, rhs: NDArray) -> NDArray | None:
+        """``H_ff^-1 rhs`` from the factor of an earlier ``H_ff`` (Woodbury), or None to refactor.
+
+        Since that factorization only the pairs in ``_base_changed`` have new
+        rotations, so ``H_ff = H_0 + E M E^T`` with ``E`` the unknowns of their
+        nodes (3 per node) and ``M`` their blocks' change; then
+        ``H_ff^-1 b = y - Z (I + M Z_E)^-1 M y_E`` with ``y = H_0^-1 b`` and
+        ``Z = H_0^-1 E`` (kept per node: the first change of a hint pays its
+        nodes' columns, the next ones only a dense solve of their size).
+        """
+        if self._factor is None:
+            return None
+        graph = self.graph
+        changed = np.flatnonzero(self._base_changed)
+        a, b = graph.pairs[changed, 0], graph.pairs[changed, 1]
+        inner = (a != graph.anchor) & (b != graph.anchor)  # pairs at the anchor only move the right-hand side
+        changed, a, b = changed[inner], a[inner], b[inner]
+        nodes = np.unique(np.r_[a, b])
+        if 3 * len(nodes) > LOW_RANK_MAX:
+            return None
+        missing = nodes[self._column_of[nodes] < 0]
+        used = 3 * int((self._column_of >= 0).sum())
+        if used + 3 * len(missing) > LOW_RANK_MAX:
+            return None
+        position = self._position
+        if len(missing):
+            m = len(self._structure.inverse)
+            if self._Z.shape[1] < used + 3 * len(missing):
+                grown = np.zeros((m, LOW_RANK_MAX))
+                grown[:, :used] = self._Z[:, :used]
+                self._Z = grown
+            for v in missing.tolist():
+                e = np.zeros((m, 3))
+                e[3 * position[v] + np.arange(3), np.arange(3)] = 1.0
+                self._Z[:, used : used + 3] = self._factor.solve(e)
+                self._column_of[v] = used
+                used += 3
+        y = self._factor.solve(rhs)
+        if not len(nodes):
+            return y
+        local = np.full(graph.num_nodes, -1, dtype=np.int64)
+        local[nodes] = np.arange(len(nodes))
+        k = 3 * len(nodes)
+        delta = -graph.pair_weights[changed, None, None] * (self._Q[changed] - self._base_Q[changed])
+        M = np.zeros((len(nodes), 3, len(nodes), 3))
+        M[local[a], :, local[b], :] = delta
+        M[local[b], :, local[a], :] = np.transpose(delta, (0, 2, 1))
+        M = M.reshape(k, k)
+        rows = (3 * position[nodes][:, None] + np.arange(3)).ravel()
+        cols = (self._column_of[nodes][:, None] + np.arange(3)).ravel()
+        capacitance = np.eye(k) + M @ self._Z[rows][:, cols]
+        weights = np.zeros((used, 3))
+        weights[cols] = np.linalg.solve(capacitance, M @ y[rows])
+        return y - self._Z[:, :used] @ weights
 
     def _solve(self) -> SoftFoldState:
         start = time.perf_counter()

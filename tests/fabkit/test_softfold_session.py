@@ -30,7 +30,11 @@ def crossing() -> FoldMap:
     return FoldMap(RECT, folds=folds, resolution=0.08, max_width=0.3)
 
 
-def test_every_change_equals_a_cold_solve(crossing):
+@pytest.mark.parametrize("rank", [900, 30])  # the Woodbury update (rank 30: refactor when more than 10 nodes)
+def test_every_change_equals_a_cold_solve(crossing, rank, monkeypatch):
+    from fabkit.softfold import session as session_module
+
+    monkeypatch.setattr(session_module, "LOW_RANK_MAX", rank)
     session = SoftFoldSession(crossing)
     mags = [f.magnitude for f in crossing.folds]
     sharp = [f.sharpness for f in crossing.folds]
@@ -39,7 +43,11 @@ def test_every_change_equals_a_cold_solve(crossing):
     state = session.set_magnitude(2, -1.1)
     mags[2] = -1.1
     assert 0 < state.changed_pairs < len(session.graph.pairs) / 2
-    assert state.frame_method == "direct"
+    assert state.frame_method == ("low-rank" if rank > 30 else "direct")
+    assert np.abs(state.vertex_positions - cold(crossing, mags, sharp)).max() < TOL
+    state = session.set_magnitude(2, -1.3)  # the same slider again: its columns are kept
+    mags[2] = -1.3
+    assert state.frame_method == ("low-rank" if rank > 30 else "direct")
     assert np.abs(state.vertex_positions - cold(crossing, mags, sharp)).max() < TOL
     # every magnitude at once, then a sharpness, then back to a sharpness seen before
     mags = [0.7, 1.4, -0.5]
