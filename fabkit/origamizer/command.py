@@ -140,7 +140,8 @@ def run(mesh: Path, output: Path, *, folded: Optional[Path] = None, svg: Optiona
         parts.append(
             f"folded: faces exact to {fold_report['face_copy_error']:.1e}, edge tucks {fold_report['edge_tuck_strain']:.1e}, "
             f"vertex tucks approximate (strain {fold_report['vertex_molecule_strain']:.2g}), "
-            f"{fold_report['penetrating_segments']} tuck segments cross the surface"
+            f"{fold_report['penetrating_segments']} tuck segments cross the surface, "
+            f"{fold_report['tuck_points_in_front']} tuck points in front of their faces"
         )
     shown = ", ".join(str(p) for p in (output, folded, svg, png) if p is not None)
     yield f"{mesh}: origamized: " + "; ".join(parts) + f" -> {shown}"

@@ -426,6 +426,7 @@ def build_sheet(surface: Surface, lay: Layout) -> Sheet:
         pieces.append((np.array([Mj, Mi, Qi, Qj]), ["axis", "side", f"leg:{e}", "side"], KIND_EDGE, e, roles2))
     # vertex molecules
     fallback = 0
+    fallback_at: list[int] = []
     molecule_count = 0
     for v in range(surface.num_vertices):
         sl = slice(int(rings.offsets[v]), int(rings.offsets[v + 1]))
@@ -446,9 +447,13 @@ def build_sheet(surface: Surface, lay: Layout) -> Sheet:
         if parts:
             molecule_count += 1
             fallback += not valid
+            if not valid:
+                fallback_at.append(v)
         for pts, tags in parts:
             pieces.append((pts, tags, KIND_VERTEX, v, [("vertex", v, -1)] * len(pts)))
-    return _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molecule_count)
+    sheet = _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molecule_count)
+    sheet.report["fallback_at"] = fallback_at
+    return sheet
 
 
 def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molecule_count) -> Sheet:

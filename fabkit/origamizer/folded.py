@@ -95,6 +95,11 @@ def fold(surface: Surface, lay: Layout, sheet: Sheet, *, iterations: int = 200) 
     pos[inner] = x[anchor[inner]] - radius[inner, None] * vnorm[anchor[inner]]
     use = in_vertex_piece
     ea, eb, L = edges[use, 0], edges[use, 1], rest[use]
+    def worst_strain(p: NDArray) -> float:
+        d = p[eb] - p[ea]
+        return float((np.abs(np.linalg.norm(d, axis=1) - L) / np.maximum(L, 1e-300)).max(initial=0.0))
+
+    best = (worst_strain(pos), pos.copy())
     for _ in range(iterations if len(inner) else 0):
         d = pos[eb] - pos[ea]
         length = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
@@ -106,6 +111,10 @@ def fold(surface: Surface, lay: Layout, sheet: Sheet, *, iterations: int = 200) 
         step = delta / np.maximum(deg, 1)
         step[fixed] = 0.0
         pos += step
+        now = worst_strain(pos)
+        if now < best[0]:
+            best = (now, pos.copy())
+    pos = best[1]
     d = pos[eb] - pos[ea]
     strain = np.abs(np.linalg.norm(d, axis=1) - L) / np.maximum(L, 1e-300)
     angles = folded_angles(cp, pos)
@@ -123,8 +132,9 @@ def piece_strain(cp, pos: NDArray, which: NDArray) -> float:
     """Largest relative change of a side length of the chosen CP faces, flat vs folded."""
     worst = 0.0
     flat = cp.vertices_coords
+    faces = cp.faces_list
     for f in np.flatnonzero(which):
-        face = cp.faces_list[f]
+        face = faces[f]
         a, b = np.array(face), np.roll(face, -1)
         L = np.linalg.norm(flat[b] - flat[a], axis=1)
         l3 = np.linalg.norm(pos[b] - pos[a], axis=1)
@@ -204,9 +214,13 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
             touch = (tri_v[None, :, :, None] == own[:, None, None, :]).any(axis=(2, 3))
             crossing += int((hits & ~touch).any(axis=1).sum())
     tuck_pts = np.flatnonzero(sheet.vertex_role != "corner")
+    faces_of: list[list[int]] = [[] for _ in range(surface.num_vertices)]
+    for f, face in enumerate(surface.faces):
+        for v in face:
+            faces_of[v].append(f)
     front = 0
     for p in tuck_pts:
         v = sheet.vertex_anchor[p]
-        ahead = [(pos[p] - surface.vertices[v]) @ normals[f] for f, face in enumerate(surface.faces) if v in face]
-        front += bool(ahead) and max(ahead) > 1e-9 * scale
+        ahead = normals[faces_of[v]] @ (pos[p] - surface.vertices[v])
+        front += bool(len(ahead)) and float(ahead.max()) > 1e-9 * scale
     return {"penetrating_segments": crossing, "tuck_points_in_front": int(front), "penetration_checked": bool(checked)}

@@ -379,13 +379,18 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
                    A_eq=A, b_eq=d, bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None))), method="highs")
     wide = res.x[:n]
     least = res2.x if res2.status == 0 else wide
-    solver = NormalSolver(A, eps=1e-12 * float((A.multiply(A)).sum() / max(A.shape[0], 1)))
+    fixed = np.isfinite(hi)
+    A_free = A[:, ~fixed].tocsr()
+    d_free = d - A[:, fixed] @ hi[fixed]
+    solver = NormalSolver(A_free, eps=1e-12 * float((A_free.multiply(A_free)).sum() / max(A.shape[0], 1)))
     A_all, d_all, _ = closure_system(rings, theta)
     best = None
     # blends of the least-area and the widest solutions (both feasible, so every blend is):
     # keep the one whose vertex-tucking molecules have the fewest invalid crease layouts
     for share in blends:
-        y = solver.project(share * least + (1 - share) * wide, d, iterations=5)
+        y = share * least + (1 - share) * wide
+        y[fixed] = hi[fixed]
+        y[~fixed] = solver.project(y[~fixed], d_free, iterations=5)
         bad = 0 if judge is None else judge(y, y[:n_int] + delta)
         if best is None or bad < best[0]:
             best = (bad, share, y)

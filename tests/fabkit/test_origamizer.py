@@ -1,0 +1,252 @@
+"""Origamizer: layout equalities, sheet isometry, molecule flat-foldability, areas, refusals.
+
+Every check is against first principles: the surface's own face geometry, the
+angle sums of the vertex rings, Gauss-Bonnet on the boundary, shapely's union area.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabkit import checks
+from fabkit.errors import InputError
+from fabkit.origamizer import mesh, shapes
+from fabkit.origamizer.command import origamize
+from fabkit.origamizer.crease_pattern import KIND_EDGE, KIND_FACE, KIND_VERTEX
+from fabkit.origamizer.folded import fold
+
+MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
+TOL = 1e-9
+
+
+def _run(surface, cut=None):
+    return origamize(surface, cut=cut)
+
+
+def _ring_theta_sum(result, vertex: int) -> float:
+    r = result.layout.rings
+    sl = slice(int(r.offsets[vertex]), int(r.offsets[vertex + 1]))
+    return float(result.layout.theta_of_slot()[sl].sum())
+
+
+def _interior_vertex(result) -> int:
+    r = result.layout.rings
+    interior = np.setdiff1d(np.arange(r.num_vertices), r.boundary_vertices)
+    assert len(interior) == 1
+    return int(interior[0])
+
+
+@pytest.fixture(scope="module")
+def models():
+    return {
+        "grid": _run(shapes.grid(2)),
+        "cube_corner": _run(shapes.cube_corner()),
+        "qbert": _run(shapes.qbert()),
+        "cube": _run(shapes.cube(), cut="auto"),
+        "mask": _run(mesh.read_mesh(MESHES / "mask128.obj")),
+        "dome": _run(mesh.read_mesh(MESHES / "dome392.obj")),
+    }
+
+
+ALL = ["grid", "cube_corner", "qbert", "cube", "mask", "dome"]
+
+
+def test_cube_corner_theta_sum(models):
+    res = models["cube_corner"]
+    assert _ring_theta_sum(res, _interior_vertex(res)) == pytest.approx(np.pi / 2, abs=TOL)
+
+
+def test_qbert_theta_sum(models):
+    res = models["qbert"]
+    assert _ring_theta_sum(res, _interior_vertex(res)) == pytest.approx(-np.pi, abs=TOL)
+
+
+def test_flat_grid_paper_side(models):
+    """A flat 2 x 2 grid of unit squares: tucks are strips, the sheet a rectangle of sides 2 l + w."""
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+
+    res = models["grid"]
+    lay, cp = res.layout, res.sheet.cp
+    n_int = len(lay.rings.interior_edges)
+    np.testing.assert_allclose(lay.theta[:n_int], 0.0, atol=TOL)
+    np.testing.assert_allclose(lay.w[:n_int], lay.w_far, atol=TOL)  # rectangles
+    edges = res.surface.halfedges().edges[lay.rings.interior_edges]
+    x = res.surface.vertices
+    vertical = np.abs(x[edges[:, 0], 0] - x[edges[:, 1], 0]) < 1e-12  # edges along x = 1 split left/right
+    w_x, w_y = lay.w[:n_int][vertical], lay.w[:n_int][~vertical]
+    np.testing.assert_allclose(w_x, w_x[0], atol=TOL)
+    np.testing.assert_allclose(w_y, w_y[0], atol=TOL)
+    sheet = unary_union([Polygon(cp.vertices_coords[f]) for f in cp.faces_list])
+    # the sheet is a rectangle (up to rotation): its area equals its minimum rotated rectangle's
+    rect = sheet.minimum_rotated_rectangle
+    assert sheet.area == pytest.approx(rect.area, rel=1e-9)
+    sides = sorted(np.linalg.norm(np.diff(np.asarray(rect.exterior.coords)[:3], axis=0), axis=1))
+    assert sides == pytest.approx(sorted([2.0 + w_x[0], 2.0 + w_y[0]]), abs=1e-9)
+    assert w_x[0] > 0 and w_y[0] > 0
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_equalities_and_boundary_sum(models, name):
+    res = models[name]
+    lay = res.layout
+    r = lay.rings
+    assert lay.theta_residual < TOL and lay.w_residual < TOL
+    # sum theta = 2 pi - sum alpha at every vertex, recomputed from the surface's corner angles
+    sums = np.bincount(r.vertex, weights=lay.theta_of_slot() + r.alpha, minlength=r.num_vertices)
+    np.testing.assert_allclose(sums, 2 * np.pi, atol=TOL)
+    n_b = len(r.boundary_vertices)
+    n_int = len(r.interior_edges)
+    assert lay.theta[n_int:].sum() == pytest.approx((n_b + 2) * np.pi, abs=1e-8)
+    # the inequalities on theta and w that the layout claims
+    assert lay.inequalities["min_w"] >= -1e-8 * r.lengths.mean()  # LP feasibility tolerance
+    assert "theta_range" in lay.held
+    assert np.abs(lay.theta[:n_int]).max(initial=0.0) < np.pi
+    assert res.sheet.report["consistency"] < 1e-9
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_faces_are_isometric_orientation_preserving_copies(models, name):
+    res = models[name]
+    surf, sheet = res.surface, res.sheet
+    xy = sheet.cp.vertices_coords
+    for f, face in enumerate(surf.faces):
+        copy = sheet.face_copies[f]
+        p3 = surf.vertices[list(face)]
+        p2 = xy[copy]
+        d3 = np.linalg.norm(p3[:, None] - p3[None], axis=2)
+        d2 = np.linalg.norm(p2[:, None] - p2[None], axis=2)
+        np.testing.assert_allclose(d2, d3, atol=1e-9)
+        # orientation: the sheet copy is counter-clockwise, as the face is seen from the front
+        x, y = p2[:, 0], p2[:, 1]
+        assert 0.5 * (x @ np.roll(y, -1) - np.roll(x, -1) @ y) > 0
+
+
+def _molecule_vertices_ok(res):
+    """Molecule vertices (inside tucks), minus those of molecules drawn by the centroid fallback."""
+    sheet = res.sheet
+    fall = set(sheet.report["fallback_at"])
+    keep = [v for v in sheet.molecule_vertices.tolist() if int(sheet.vertex_anchor[v]) not in fall]
+    return np.asarray(keep, dtype=np.int64)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_kawasaki_maekawa_at_molecule_vertices(models, name):
+    res = models[name]
+    cp = res.sheet.cp
+    keep = set(_molecule_vertices_ok(res).tolist())
+    kaw = checks.kawasaki(cp)
+    mae = checks.maekawa(cp)
+    assert not (set(kaw.failing.tolist()) & keep)
+    assert not (set(mae.failing.tolist()) & keep)
+    checked = set(kaw.items.tolist()) & keep
+    assert len(checked) == len(keep)  # every one of them carries creases and was checked
+    if name in ("grid", "cube_corner", "qbert"):
+        assert res.sheet.report["fallback_molecules"] == 0
+        assert len(keep) == len(res.sheet.molecule_vertices) > 0
+
+
+def test_fallback_molecules_are_a_minority(models):
+    """Known limitation: some vertex molecules have no valid bisector layout (counted, drawn as fans)."""
+    for name in ("mask", "dome"):
+        rep = models[name].sheet.report
+        assert rep["fallback_molecules"] <= 0.4 * rep["vertex_molecules"], name
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_paper_area(models, name):
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+
+    res = models[name]
+    sheet, surf = res.sheet, res.surface
+    cp = sheet.cp
+    rep = sheet.report
+    assert rep["area_faces"] == pytest.approx(surf.area(), rel=1e-9)
+    union = unary_union([Polygon(cp.vertices_coords[f]) for f in cp.faces_list])
+    total = rep["area_faces"] + rep["area_edge_molecules"] + rep["area_vertex_molecules"]
+    assert union.area == pytest.approx(total, rel=1e-9)  # no piece overlaps another
+    assert union.geom_type == "Polygon" and len(union.interiors) == 0  # one sheet, no holes
+    assert (cp.faces_area > 0).all()
+    kinds = set(sheet.faces_kind.tolist())
+    assert KIND_FACE in kinds
+    if name not in ("cube",):
+        assert KIND_EDGE in kinds
+
+
+def test_cube_cut_open(models):
+    res = models["cube"]
+    assert res.summary["cut_edges"] == 7  # a tree through the eight corners
+    assert mesh.is_disk(res.surface)
+    assert res.summary["efficiency"] == pytest.approx(1.0)  # the net itself: no tuck needed
+
+
+def test_closed_surface_without_cut_is_refused():
+    with pytest.raises(InputError, match="not a topological disk .*--cut auto"):
+        origamize(shapes.cube())
+
+
+def test_non_manifold_and_orientation_refused():
+    s = shapes.grid(1)
+    flipped = mesh.Surface(s.vertices, s.faces + (s.faces[0],), s.source)
+    with pytest.raises(InputError, match="oriented manifold"):
+        mesh.prepare(flipped)
+
+
+def test_non_convex_face_split():
+    # a flat 2 x 2 grid whose centre is pulled to (0.3, 0.3): the lower-left quad turns non-convex
+    g = shapes.grid(2)
+    v = g.vertices.copy()
+    v[4, :2] = (0.3, 0.3)
+    s = mesh.Surface(v, g.faces, g.source)
+    disk, info = mesh.prepare(s)
+    assert info["split_faces"] == 1
+    assert disk.area() == pytest.approx(4.0)
+    res = origamize(s)
+    assert res.summary["surface_area"] == pytest.approx(4.0)
+    assert res.layout.theta_residual < TOL and res.layout.w_residual < TOL
+
+
+@pytest.mark.parametrize("name", ["qbert", "cube_corner", "dome"])
+def test_folded_form(models, name):
+    res = models[name]
+    state, rep = fold(res.surface, res.layout, res.sheet)
+    assert rep["face_copy_error"] < 1e-9
+    assert rep["edge_tuck_strain"] < 1e-8  # edge tucks are exact isometric copies on their proxies
+    assert rep["penetrating_segments"] == 0
+    assert state.vertices_coords.shape == (res.sheet.cp.num_vertices, 3)
+
+
+def test_stl_input_via_trimesh(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    s = mesh.read_mesh(MESHES / "mask128.obj")
+    path = tmp_path / "mask.stl"
+    trimesh.Trimesh(s.vertices, np.asarray(s.faces), process=False).export(path)
+    back = mesh.read_mesh(path)
+    assert back.num_faces == s.num_faces and back.num_vertices == s.num_vertices
+    assert back.area() == pytest.approx(s.area(), rel=1e-6)
+
+
+def test_cli(tmp_path):
+    out, folded, png = tmp_path / "q.fold", tmp_path / "qf.fold", tmp_path / "q.png"
+    cmd = [sys.executable, "-m", "fabkit", "origamize", str(MESHES / "qbert.obj"), "-o", str(out),
+           "--folded", str(folded), "--png", str(png)]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "Kawasaki ok and Maekawa ok" in run.stdout
+    data = json.loads(out.read_text())
+    assert "creasePattern" in data["frame_classes"]
+    fdata = json.loads(folded.read_text())
+    assert "foldedForm" in fdata["frame_classes"]
+    assert png.exists() and (tmp_path / "q-folded.png").exists()
+    bad = subprocess.run([sys.executable, "-m", "fabkit", "origamize", str(MESHES / "cube.obj"), "-o",
+                          str(tmp_path / "c.fold")], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert len(bad.stderr.strip().splitlines()) == 1 and "--cut auto" in bad.stderr
+    assert not (tmp_path / "c.fold").exists()
