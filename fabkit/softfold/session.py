@@ -57,9 +57,11 @@ from fabkit.softfold.operations import fold_points
 from fabkit.softfold.pipeline import SoftFolder, edge_fold_angles
 from fabkit.softfold.threads import single_threaded_blas
 
-LOW_RANK_MAX = 900
+LOW_RANK_MAX = 450
 """Largest rank (3 per node of the pairs changed since the last factorization) solved by the
-Woodbury update of that factorization; beyond it the frame matrix is refactored."""
+Woodbury update of that factorization; beyond it the frame matrix is refactored (the dense
+capacitance solve grows as the cube of the rank: at 450 it costs about a refactorization's
+third at 2,000 vertices)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -335,10 +337,13 @@ class SoftFoldSession:
         local[nodes] = np.arange(len(nodes))
         k = 3 * len(nodes)
         delta = -graph.pair_weights[changed, None, None] * (self._Q[changed] - self._base_Q[changed])
-        M = np.zeros((len(nodes), 3, len(nodes), 3))
-        M[local[a], :, local[b], :] = delta
-        M[local[b], :, local[a], :] = np.transpose(delta, (0, 2, 1))
-        M = M.reshape(k, k)
+        r, c = np.divmod(np.arange(9), 3)
+        la, lb = 3 * local[a][:, None], 3 * local[b][:, None]
+        M = sp.csr_matrix(
+            (np.r_[delta.reshape(-1), np.transpose(delta, (0, 2, 1)).reshape(-1)],
+             (np.r_[(la + r).ravel(), (lb + r).ravel()], np.r_[(lb + c).ravel(), (la + c).ravel()])),
+            shape=(k, k),
+        )  # the blocks -w dQ at (a, b) and their transposes at (b, a)
         rows = (3 * position[nodes][:, None] + np.arange(3)).ravel()
         cols = (self._column_of[nodes][:, None] + np.arange(3)).ravel()
         capacitance = np.eye(k) + M @ self._Z[rows][:, cols]

@@ -30,7 +30,7 @@ def crossing() -> FoldMap:
     return FoldMap(RECT, folds=folds, resolution=0.08, max_width=0.3)
 
 
-@pytest.mark.parametrize("rank", [900, 30])  # the Woodbury update (rank 30: refactor when more than 10 nodes)
+@pytest.mark.parametrize("rank", [450, 30])  # the Woodbury update (rank 30: refactor when more than 10 nodes)
 def test_every_change_equals_a_cold_solve(crossing, rank, monkeypatch):
     from fabkit.softfold import session as session_module
 
