@@ -127,7 +127,7 @@ class Viewer:
         scene.configure_default_lights(cast_shadow=False)
         scene.configure_environment_map(None)  # its maps take a browser without a GPU a minute
         scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 165),
-                                   intensity=1.2, position=(0.0, 0.0, 1.0))  # sheets' undersides not black
+                                   intensity=0.7, position=(0.0, 0.0, 1.0))  # sheets' undersides not black
         self.server.gui.configure_theme(show_share_button=False)  # sharing needs the network
         cp = self.vm.crease_pattern
         flat = self.layout.place_pattern(cp)

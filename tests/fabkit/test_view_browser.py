@@ -107,7 +107,7 @@ def _pixels(png: bytes) -> np.ndarray:
 def _paper(rgb: np.ndarray) -> float:
     """Share of pixels of the folded sheet's warm paper (red well above blue, not white)."""
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return float(((r - b > 30) & (r > 110) & (g > 80)).mean())
+    return float(((r - b > 20) & (r > 110) & (g > 80)).mean())
 
 
 def _check_picture(rgb: np.ndarray, what: str) -> None:
