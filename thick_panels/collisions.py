@@ -196,16 +196,27 @@ def separated(points_a: NDArray, normals_a: NDArray, dirs_a: NDArray,
     Returns:
         True where some candidate axis shows the two do not interpenetrate.
     """
-    cross = np.cross(dirs_a[:, :, None, :], dirs_b[:, None, :, :]).reshape(len(dirs_a), -1, 3)
-    norm = np.linalg.norm(cross, axis=2)
-    usable = norm > 1e-9
-    cross = np.where(usable[..., None], cross / np.where(usable, norm, 1.0)[..., None], 0.0)
-    axes = np.concatenate([normals_a, normals_b, cross], axis=1)  # (P, A, 3)
-    valid = np.concatenate([np.ones(normals_a.shape[:2], bool), np.ones(normals_b.shape[:2], bool), usable], axis=1)
+    faces = np.concatenate([normals_a, normals_b], axis=1)  # (P, F, 3): most pairs part on a face normal
+    out = _separated_on(points_a, points_b, faces, gap)
+    rest = np.flatnonzero(~out)
+    if len(rest):
+        da, db = dirs_a[rest], dirs_b[rest]
+        cross = np.cross(da[:, :, None, :], db[:, None, :, :]).reshape(len(rest), -1, 3)
+        norm = np.linalg.norm(cross, axis=2)
+        usable = norm > 1e-9
+        cross = np.where(usable[..., None], cross / np.where(usable, norm, 1.0)[..., None], 0.0)
+        out[rest] = _separated_on(points_a[rest], points_b[rest], cross, gap, usable)
+    return out
+
+
+def _separated_on(points_a: NDArray, points_b: NDArray, axes: NDArray, gap: float,
+                  valid: NDArray | None = None) -> NDArray[np.bool_]:
+    """Whether some axis (P, A, 3) (``valid`` (P, A), default all) separates each pair to within ``gap``."""
     pa = np.einsum("pvk,pak->pav", points_a, axes)
     pb = np.einsum("pvk,pak->pav", points_b, axes)
     overlap = np.minimum(pa.max(axis=2), pb.max(axis=2)) - np.maximum(pa.min(axis=2), pb.min(axis=2))
-    return ((overlap <= gap) & valid).any(axis=1)
+    apart = overlap <= gap
+    return (apart if valid is None else apart & valid).any(axis=1)
 
 
 class _Scene:
