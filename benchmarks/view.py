@@ -32,7 +32,8 @@ class Client:
         import viser
         from websockets.sync.client import connect
 
-        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
+        protocol = f"viser-v{viser.__version__}"
+        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None)
         self.count = 0
         self.bytes = 0
         self.cond = threading.Condition()
@@ -115,10 +116,12 @@ def main() -> None:
     print(f"fabkit view: Miura-ori {args.rows} x {args.cols} = {cp.num_faces} panels, "
           f"{len(meshes.panel_set.plies)} plies ({len(meshes.vertices):,} ply vertices, "
           f"{len(meshes.triangles):,} triangles), thickness {args.thickness:g} mm")
-    print(f"  one-off: fold to 90% in 20 frames {t_fold:.2f} s; thick panels (build + meshes) {t_panels:.2f} s")
+    print(f"  one-off: fold to 90% in 20 frames {t_fold:.2f} s; "
+          f"thick panels (build + meshes) {t_panels:.2f} s")
     print(f"  states pushed and received: {rate:.1f} /s (wall, best of 3 x {args.states}); aim >= "
           f"{AIM_STATES_PER_S:g} /s; ratio {rate / AIM_STATES_PER_S:.2f}")
-    print(f"  per state: {1000 * wall / args.states:.1f} ms wall, {1000 * cpu / args.states:.1f} ms process CPU, "
+    print(f"  per state: {1000 * wall / args.states:.1f} ms wall, "
+          f"{1000 * cpu / args.states:.1f} ms process CPU, "
           f"{size / args.states / 1e6:.2f} MB sent")
     print("  all sweeps (wall s, CPU s): " + ", ".join(f"({w:.2f}, {c:.2f})" for w, c, _ in runs))
 

@@ -20,7 +20,9 @@ def require_viser() -> ModuleType:
     try:
         import viser
     except ImportError as err:
-        raise InputError(f"fabkit view needs viser, which is not installed ({err.name}): {EXTRA_HINT}") from None
+        raise InputError(
+            f"fabkit view needs viser, which is not installed ({err.name}): {EXTRA_HINT}"
+        ) from None
     return viser
 
 

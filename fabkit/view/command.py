@@ -17,7 +17,7 @@ from fabkit.model import CreasePattern, Motion
 
 PathLike = Union[str, os.PathLike]
 Folder = Callable[[CreasePattern], tuple[Motion, str, str]]
-"""Folds a crease pattern: ``(motion, model used, why)`` (``fabkit fold``'s :func:`fabkit.cli.fold_by_model`)."""
+"""Folds a crease pattern: ``(motion, model used, why)``, as :func:`fabkit.cli.fold_by_model`."""
 
 
 def load_view_motion(source: PathLike, fold: Folder, *, percent: float | None = None,

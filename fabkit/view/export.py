@@ -27,7 +27,9 @@ PAGE_SECONDS = 4.0
 """How long the static page takes to play the motion once."""
 
 
-def state_file(kind: str, state: FoldedState, panel_set: Any = None, *, stem: str = "fabkit") -> tuple[str, bytes]:
+def state_file(
+    kind: str, state: FoldedState, panel_set: Any = None, *, stem: str = "fabkit"
+) -> tuple[str, bytes]:
     """``(file name, bytes)`` of ``state`` as ``kind``: FOLD (the folded state with its pattern),
     OBJ (the sheet's mesh) or STEP (the thick panels ``panel_set`` placed in the state)."""
     suffix = KINDS.get(kind.upper())
@@ -49,8 +51,10 @@ def state_file(kind: str, state: FoldedState, panel_set: Any = None, *, stem: st
         return name, path.read_bytes()
 
 
-def static_page(vm: Any, path: PathLike, *, thickness: float = 3.0, trim: float | None = None, panels: bool = False,
-                states: int = PAGE_STATES, seconds: float = PAGE_SECONDS) -> Path:
+def static_page(
+    vm: Any, path: PathLike, *, thickness: float = 3.0, trim: float | None = None, panels: bool = False,
+    states: int = PAGE_STATES, seconds: float = PAGE_SECONDS,
+) -> Path:
     """Write a self-contained HTML page that plays the motion ``vm`` (a :class:`ViewMotion`).
 
     The scene is what :class:`fabkit.view.server.Viewer` shows (thick panels too with

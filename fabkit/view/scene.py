@@ -217,7 +217,8 @@ def sheet_layout(vm: ViewMotion) -> SheetLayout:
     flat_mid = np.array([0.5 * (flat_lo[0] + flat_hi[0]), 0.5 * (flat_lo[1] + flat_hi[1]), centre[2]])
     gap = 0.25 * 2.0
     dx = -(0.5 * width + gap + 0.5 * (flat_hi[0] - flat_lo[0]) * scale)
-    offset = np.array([dx, 0.0, -(hi[2] - lo[2]) * scale * 0.5]) - (flat_mid - centre) * scale * np.array([1, 1, 0])
+    shift = (flat_mid - centre) * scale * np.array([1.0, 1.0, 0.0])
+    offset = np.array([dx, 0.0, -(hi[2] - lo[2]) * scale * 0.5]) - shift
     return SheetLayout(scale, centre, offset)
 
 
@@ -250,7 +251,8 @@ def sheet_mesh(cp: CreasePattern) -> SheetMesh:
         faces = _triangle_faces(cp, triangles)
     assignment = np.asarray(cp.edges_assignment).astype(str)
     drawn = np.flatnonzero(assignment != "F")
-    colors = np.array([hex_rgb(FOLDED_EDGE_COLORS.get(a, "#3b3226")) for a in assignment[drawn]], dtype=np.uint8)
+    rgb = [hex_rgb(FOLDED_EDGE_COLORS.get(a, "#3b3226")) for a in assignment[drawn]]
+    colors = np.array(rgb, dtype=np.uint8)
     return SheetMesh(triangles, faces, np.asarray(cp.edges_vertices)[drawn], colors.reshape(-1, 3))
 
 
@@ -326,7 +328,8 @@ class PanelMeshes:
         red_mask = np.zeros(len(self.top), dtype=bool)
         red_mask[list(red)] = True
         out = []
-        for name, plies in (("top", self.top & ~red_mask), ("bottom", ~self.top & ~red_mask), ("collision", red_mask)):
+        sets = (("top", self.top & ~red_mask), ("bottom", ~self.top & ~red_mask), ("collision", red_mask))
+        for name, plies in sets:
             tri = self.triangles[plies[self.triangle_ply]]
             if not len(tri):
                 continue

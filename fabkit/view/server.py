@@ -92,7 +92,8 @@ class Viewer:
         self.vm = vm
         self.title = title
         self.thickness = float(thickness)
-        self.trim = min(vm.max_percent, TRIM_PERCENT) if trim is None else float(np.clip(trim, 0.0, vm.max_percent))
+        wanted = TRIM_PERCENT if trim is None else max(float(trim), 0.0)
+        self.trim = float(min(wanted, vm.max_percent))
         self.layout = sheet_layout(vm)
         self.mesh = sheet_mesh(vm.crease_pattern)
         self.percent = 0.0
@@ -166,17 +167,19 @@ class Viewer:
         readout = gui.add_markdown(self._readout(state_at(vm, 0.0)))
         panels = gui.add_checkbox("thick panels", initial_value=False)
         thickness = gui.add_number("thickness (mm)", initial_value=self.thickness, min=1e-3, step=0.5)
-        trim = gui.add_number("trim for (%)", initial_value=round(self.trim, 2), min=0.1, max=max(vm.max_percent, 0.1),
-                              step=1.0, hint="panels are volume-trimmed to fold free up to this percent")
+        trim = gui.add_number("trim for (%)", initial_value=round(self.trim, 2), min=0.1,
+                              max=max(vm.max_percent, 0.1), step=1.0,
+                              hint="panels are volume-trimmed to fold free up to this percent")
         collisions = gui.add_checkbox("collisions", initial_value=False)
-        strain = gui.add_checkbox("strain colours", initial_value=self.show_strain, disabled=vm.strain is None,
+        strain = gui.add_checkbox("strain colours", initial_value=self.show_strain,
+                                  disabled=vm.strain is None,
                                   hint="per-face strain of a compliant fold" if vm.strain is not None
                                   else "this motion carries no strain")
         message = gui.add_markdown("")
         with gui.add_folder("export current state"):
             buttons = {kind: gui.add_button(kind) for kind in ("FOLD", "OBJ", "STEP")}
-        self.gui = dict(slider=slider, play=play, readout=readout, panels=panels, thickness=thickness, trim=trim,
-                        collisions=collisions, strain=strain, message=message, **buttons)
+        self.gui = dict(slider=slider, play=play, readout=readout, panels=panels, thickness=thickness,
+                        trim=trim, collisions=collisions, strain=strain, message=message, **buttons)
 
         @slider.on_update
         def _(_: Any) -> None:
@@ -219,7 +222,13 @@ class Viewer:
         z = state.vertices_coords[:, 2]
         fold = float(np.degrees(np.abs(state.edges_foldAngle)).max(initial=0.0))
         unit = self.vm.crease_pattern.frame_unit
-        return f"state: {state.percent:.1f}%, height {float(np.ptp(z)):.2f} {unit}, largest fold {fold:.1f} deg"
+        height = float(np.ptp(z))
+        text = f"state: {state.percent:.1f}%, height {height:.2f} {unit}, largest fold {fold:.1f} deg"
+        strain = strain_at(self.vm, self.percent) if self.show_strain else None
+        if strain is not None:
+            top = float(self.vm.strain.max())
+            text += f"; strain up to {float(strain.max(initial=0.0)):.3g} (red: {top:.3g})"
+        return text
 
     # ------------------------------------------------------------ state
     def state(self) -> FoldedState:
@@ -305,7 +314,8 @@ class Viewer:
             try:
                 panel_fit(self.vm.motion(), PANEL_TOLERANCE_MM)  # a panel that bends (a soft fold) is refused
                 trimmed = self.vm.motion(self.trim)
-                meshes = panel_meshes(build_panels(self.vm.crease_pattern, self.thickness, fold_range=trimmed))
+                panel_set = build_panels(self.vm.crease_pattern, self.thickness, fold_range=trimmed)
+                meshes = panel_meshes(panel_set)
             except FabkitError as err:
                 self._panel_error = f"thick panels: {err}"
                 raise InputError(self._panel_error) from None
@@ -394,13 +404,15 @@ class Viewer:
 
     def _red_plies(self) -> tuple[int, ...]:
         report = self._collisions
-        if not self.show_collisions or report is None or report.ok or self.percent < report.first_percent - 1e-9:
+        if not self.show_collisions or report is None or report.ok:
+            return ()
+        if self.percent < report.first_percent - 1e-9:
             return ()
         return tuple(sorted({q for pair in report.pairs for q in pair.plies}))
 
     # ------------------------------------------------------------ export
     def export(self, kind: str) -> Exported:
-        """The current state as a file: ``FOLD`` (folded state), ``OBJ`` (sheet mesh) or ``STEP`` (thick panels)."""
+        """The state shown as a file: ``FOLD`` (folded state), ``OBJ`` (sheet) or ``STEP`` (plies)."""
         from fabkit.view.export import state_file
 
         panel_set = self.panel_meshes().panel_set if kind == "STEP" else None

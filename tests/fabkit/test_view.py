@@ -152,7 +152,8 @@ needs_viser = pytest.mark.skipif(importlib.util.find_spec("viser") is None,
 def viewer(folded):
     from fabkit.view.server import Viewer, free_port
 
-    v = Viewer(view_motion(folded, model="rigid"), title="miura.fold", port=free_port(), thickness=3.0, trim=70.0)
+    vm = view_motion(folded, model="rigid")
+    v = Viewer(vm, title="miura.fold", port=free_port(), thickness=3.0, trim=70.0)
     yield v
     v.stop()
 
@@ -169,7 +170,7 @@ def test_viewer_pushes_states_and_highlights_the_first_collision(viewer):
     v.set_collisions(True)  # panels trimmed for 70%: they collide just beyond
     report = v.collisions()
     assert not report.ok and 70.0 <= report.first_percent <= 75.0
-    assert v.show_panels and [name for name, _ in [(n.name, i) for n, i in v._panel_nodes]] == ["/panels/top", "/panels/bottom"]
+    assert v.show_panels and [n.name for n, _ in v._panel_nodes] == ["/panels/top", "/panels/bottom"]
     v.set_percent(report.first_percent)
     red = {q for pair in report.pairs for q in pair.plies}
     assert set(v._panel_red) == red and v._panel_nodes[-1][0].name == "/panels/collision"
@@ -191,7 +192,8 @@ def test_exports_read_back_as_the_state_shown(viewer, tmp_path):
     assert isinstance(back, Motion)
     assert np.allclose(back.final.vertices_coords, v.state().vertices_coords, atol=1e-9)
     obj = v.export("OBJ").content.decode()
-    coords = np.array([[float(x) for x in line.split()[1:]] for line in obj.splitlines() if line.startswith("v ")])
+    rows = [line.split()[1:] for line in obj.splitlines() if line.startswith("v ")]
+    coords = np.array(rows, dtype=float)
     assert np.allclose(coords, v.state().vertices_coords, atol=1e-9)
     assert sum(line.startswith("f ") for line in obj.splitlines()) == v.vm.crease_pattern.num_faces
 
@@ -285,5 +287,33 @@ def test_without_viser_the_message_names_the_extra(monkeypatch):
 
 
 def test_import_fabkit_view_stays_light():
-    code = "import sys, fabkit.view, fabkit.view.scene; print(any(m in sys.modules for m in ('viser', 'matplotlib', 'thick_panels')))"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+    code = ("import sys, fabkit.view, fabkit.view.scene; "
+            "print(any(m in sys.modules for m in ('viser', 'matplotlib', 'thick_panels')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.stdout.strip() == "False"
+
+
+@needs_viser
+def test_strain_colours_cover_the_sheet_and_play_reaches_the_end():
+    from fabkit.view.server import Viewer, free_port
+
+    cp = miura(rows=2, cols=2)
+    lifted = np.column_stack([cp.vertices_coords, 0.05 * cp.vertices_coords[:, 0]])
+    strain = np.linspace(0.0, 1e-3, cp.num_faces)[None]
+    state = FoldedState(cp, lifted, np.full(cp.num_edges, 0.2), 80.0)
+    v = Viewer(view_motion(state, strain=strain), port=free_port())
+    try:
+        v.set_percent(80.0)
+        assert v.show_strain and not v.sheet.visible
+        assert sum(len(n.faces) for n in v._strain_nodes) == len(v.mesh.triangles)  # every triangle, once
+        colours = {tuple(int(c) for c in n.color) for n in v._strain_nodes}
+        assert strain_rgb(0) in colours and strain_rgb(STRAIN_BINS - 1) in colours  # least blue, most red
+        v.gui["strain"].value = False  # as the page's checkbox does
+        v.show_strain = False
+        v.set_percent(10.0)
+        assert v.sheet.visible and not v._strain_nodes
+        pushes = v.pushes
+        v.play(seconds=0.2)
+        assert v.percent == 80.0 and v.gui["slider"].value == 80.0 and v.pushes > pushes
+    finally:
+        v.stop()

@@ -38,7 +38,8 @@ notice, left of the control panel, above the axes gizmo)."""
 TIMEOUT_MS = 30_000
 
 pytestmark = [
-    pytest.mark.skipif(importlib.util.find_spec("viser") is None, reason="the extra `view` (viser) is not installed"),
+    pytest.mark.skipif(importlib.util.find_spec("viser") is None,
+                       reason="the extra `view` (viser) is not installed"),
     pytest.mark.skipif(importlib.util.find_spec("playwright") is None,
                        reason="playwright is not installed (pip install playwright)"),
     pytest.mark.skipif(not Path(CHROMIUM).exists(),
@@ -114,7 +115,8 @@ def _check_picture(rgb: np.ndarray, what: str) -> None:
     grey = rgb.mean(axis=2)
     assert grey.std() > 4.0, f"{what}: the scene is blank (grey std {grey.std():.2f})"
     assert (grey < 235).mean() > 0.01, f"{what}: nothing drawn ({(grey < 235).mean():.4f} of pixels)"
-    assert _paper(rgb) > 0.004, f"{what}: the sheet is not visible ({_paper(rgb):.4f} of pixels paper-coloured)"
+    paper = _paper(rgb)
+    assert paper > 0.004, f"{what}: the sheet is not visible ({paper:.4f} of pixels paper-coloured)"
 
 
 def _readout(page) -> str:  # noqa: ANN001
@@ -129,7 +131,7 @@ def _height(text: str) -> float:
     return float(re.search(r"height ([\d.]+)", text).group(1))
 
 
-def _settled_screenshot(page, path: Path, differs_from: np.ndarray | None = None) -> np.ndarray:  # noqa: ANN001
+def _settled_screenshot(page, path: Path, differs_from: np.ndarray | None = None):  # noqa: ANN001, ANN201
     """A screenshot once the scene is drawn (and differs from ``differs_from``), within the timeout."""
     deadline = time.monotonic() + 20
     while True:
@@ -151,7 +153,8 @@ def _open(browser, url: str):  # noqa: ANN001, ANN202
     return page, errors
 
 
-def _drive_slider(browser, served: Served, shots: Path, name: str, panels: bool = False) -> tuple[str, str]:  # noqa: ANN001
+def _drive_slider(browser, served: Served, shots: Path, name: str,  # noqa: ANN001, ANN201
+                  panels: bool = False):
     """Open the viewer, screenshot at 0%, click the slider at 70% of its track, screenshot (and with
     ``panels`` switch on the thick panels and the collision check); the readouts at 0% and 70%."""
     page, errors = _open(browser, served.url)
