@@ -9,6 +9,7 @@ machine, so the same layout gives the same picture.
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path as FilePath
 from typing import Mapping, Union
@@ -18,7 +19,7 @@ import numpy as np
 from cutfiles.layout import CutLayout, Sheet
 from cutfiles.marks import CAP_HEIGHT, text_outlines
 from cutfiles.writers import layer_colors, preview_rgb
-from fabkit.io.atomic import atomic_path
+from fabkit.io.atomic import atomic_open
 
 PathLike = Union[str, os.PathLike]
 
@@ -54,6 +55,23 @@ def _filled(rings: list[np.ndarray], color: str):
 
 def render_sheet(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None = None, *, dpi: int = 150) -> FilePath:
     """A PNG preview of one sheet, written atomically."""
+    return _write(path, sheet_png(sheet, colors, dpi=dpi))
+
+
+def _write(path: PathLike, data: bytes) -> FilePath:
+    with atomic_open(path, "wb") as f:
+        f.write(data)
+    return FilePath(path)
+
+
+def _saved(fig, **kwargs) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, facecolor="white", **kwargs)
+    return buf.getvalue()
+
+
+def sheet_png(sheet: Sheet, colors: Mapping[str, int] | None = None, *, dpi: int = 150) -> bytes:
+    """The PNG bytes of :func:`render_sheet`."""
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Rectangle
 
@@ -98,13 +116,17 @@ def render_sheet(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None 
                 va="center", ha="left", family="DejaVu Sans")
     ax.text(w - pad * 0.3, top - title_h / 2 + pad * 0.15, sheet.name, fontsize=font * 2.2, fontweight="bold",
             ha="right", va="center", color="#333333")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, facecolor="white", metadata={"Software": None})
-    return FilePath(path)
+    return _saved(fig, format="png", dpi=dpi, metadata={"Software": None})
 
 
 def render_assembly_map(layout: CutLayout, png: PathLike, pdf: PathLike | None = None) -> list[FilePath]:
     """The crease pattern with part ids at panel centres (PNG, and PDF when asked)."""
+    png_bytes, pdf_bytes = assembly_map(layout, pdf=pdf is not None)
+    return [_write(png, png_bytes)] + ([_write(pdf, pdf_bytes)] if pdf is not None else [])
+
+
+def assembly_map(layout: CutLayout, *, pdf: bool = True) -> tuple[bytes, bytes | None]:
+    """The PNG (and PDF) bytes of :func:`render_assembly_map`."""
     from matplotlib.collections import LineCollection
 
     cp = layout.crease_pattern
@@ -147,15 +169,9 @@ def render_assembly_map(layout: CutLayout, png: PathLike, pdf: PathLike | None =
     ax.text(x0, y1 + 0.45 * pad, "red dashed = mountain, blue dash-dot = valley"
             + ("; T = top ply (valley side), B = bottom ply" if layout.style == "parts" else ""),
             fontsize=font * 0.75, ha="left", va="center", color="#444444")
-    written = []
-    with atomic_path(png) as tmp:
-        fig.savefig(tmp, dpi=150, facecolor="white", metadata={"Software": None})
-    written.append(FilePath(png))
-    if pdf is not None:
-        with atomic_path(pdf) as tmp:
-            fig.savefig(tmp, facecolor="white", metadata={"Creator": None, "Producer": None, "CreationDate": None})
-        written.append(FilePath(pdf))
-    return written
+    png_bytes = _saved(fig, format="png", dpi=150, metadata={"Software": None})
+    pdf_bytes = _saved(fig, format="pdf", metadata={"Creator": None, "Producer": None, "CreationDate": None}) if pdf else None
+    return png_bytes, pdf_bytes
 
 
 def _panel_labels(layout: CutLayout) -> list[tuple[np.ndarray, str, float]]:

@@ -443,27 +443,89 @@ def write_cut_files(
     csv_file: bool = True,
     assembly: bool = True,
     dpi: int = 150,
+    parallel: bool | None = None,
 ) -> list[FilePath]:
     """Write every file of a layout (see the module doc); return the paths written, each once.
 
     The files are written in one output stage (:func:`fabkit.io.atomic.staged_outputs`,
     joining the caller's if there is one): all of them appear, or, if any
-    fails, none does and every file already there is left as it was.
+    fails, none does and every file already there is left as it was. With
+    ``parallel`` (default: for layouts of :data:`PARALLEL_PATHS` paths or more;
+    ``fork`` available and more than one CPU), the PNG previews and the
+    assembly map are drawn in a forked process while this one writes the DXF,
+    SVG and CSV files; the pictures are the same bytes either way.
     """
-    from cutfiles.preview import render_assembly_map, render_sheet
+    from cutfiles import preview
     from fabkit.io.atomic import staged_outputs
 
     names = output_paths(layout, out)
+    sheets = layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ())
+    want_map = assembly and layout.crease_pattern is not None
+    tasks = [("png", k) for k in range(len(sheets)) if png]
+    if want_map:  # the worker draws the map second: the first sheet's picture is wanted first
+        tasks.insert(min(1, len(tasks)), ("map", 0))
+    if parallel is None:
+        parallel = sum(len(sheet.paths) for sheet in sheets) >= PARALLEL_PATHS
     written = []
-    with staged_outputs():
-        for sheet in layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ()):
+    with staged_outputs(), _preview_worker(layout, colors, dpi, tasks if parallel else []) as pictures:
+        for k, sheet in enumerate(sheets):
             written.append(write_dxf(sheet, names[f"{sheet.name}.dxf"], colors))
             if svg:
                 written.append(write_svg(sheet, names[f"{sheet.name}.svg"], colors))
-            if png:
-                written.append(render_sheet(sheet, names[f"{sheet.name}.png"], colors, dpi=dpi))
+            if png and ("png", k) in pictures:
+                written.append(_write_bytes(names[f"{sheet.name}.png"], pictures[("png", k)].result()))
+            elif png:
+                written.append(preview.render_sheet(sheet, names[f"{sheet.name}.png"], colors, dpi=dpi))
         if csv_file:
             written.append(write_bom(layout, names["parts.csv"]))
-        if assembly and layout.crease_pattern is not None:
-            written += render_assembly_map(layout, names["assembly.png"], names["assembly.pdf"])
+        if want_map and ("map", 0) in pictures:
+            png_bytes, pdf_bytes = pictures[("map", 0)].result()
+            written += [_write_bytes(names["assembly.png"], png_bytes), _write_bytes(names["assembly.pdf"], pdf_bytes)]
+        elif want_map:
+            written += preview.render_assembly_map(layout, names["assembly.png"], names["assembly.pdf"])
     return written
+
+
+def _write_bytes(path: PathLike, data: bytes) -> FilePath:
+    with atomic_open(path, "wb") as f:
+        f.write(data)
+    return FilePath(path)
+
+
+PARALLEL_PATHS = 5000
+"""Layouts with this many paths draw their pictures in a second process (a 1,000-part job has 45,000)."""
+
+_PREVIEW_JOB: tuple | None = None
+"""(layout, colors, dpi) of the previews being drawn; a forked worker inherits it."""
+
+
+def _draw(task: tuple[str, int]):
+    """In the worker: the PNG bytes of one sheet, or the assembly map's (PNG, PDF) bytes."""
+    from cutfiles.preview import assembly_map, sheet_png
+
+    layout, colors, dpi = _PREVIEW_JOB
+    kind, k = task
+    if kind == "png":
+        sheets = layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ())
+        return sheet_png(sheets[k], colors, dpi=dpi)
+    return assembly_map(layout)
+
+
+@contextlib.contextmanager
+def _preview_worker(layout: CutLayout, colors, dpi: int, tasks: list) -> Iterator[dict]:
+    """Futures of ``tasks`` drawn by one forked process, by task; {} when there is nothing to gain or no fork."""
+    import multiprocessing
+
+    global _PREVIEW_JOB
+    if not tasks or (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        yield {}
+        return
+    from concurrent.futures import ProcessPoolExecutor
+
+    _PREVIEW_JOB = (layout, colors, dpi)
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    try:
+        yield {task: pool.submit(_draw, task) for task in tasks}
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        _PREVIEW_JOB = None

@@ -165,7 +165,8 @@ def test_marks_lie_inside_their_parts(plywood_job):
 
 def test_outputs_are_reproducible(plywood_job, tmp_path):
     cp, panels, parts, layout, files, out = plywood_job
-    again = write_cut_files(layout, tmp_path / "job.dxf")
+    again = write_cut_files(layout, tmp_path / "job.dxf", parallel=True)  # pictures drawn in a forked process
+    assert [f.name for f in again] == [f.name for f in files]
     for a, b in zip(sorted(files), sorted(again)):
         assert a.name == b.name
         if a.suffix in (".dxf", ".svg", ".csv", ".png"):
