@@ -25,7 +25,26 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
+
+
+class _PatternGroup(typer.core.TyperGroup):
+    """The ``pattern`` group: its generator commands are built on first look at them (the
+    generators import numpy, which ``fabkit --help`` and other commands' startup need not)."""
+
+    @property
+    def commands(self) -> Any:
+        if self._pending:
+            self._pending = False
+            self._commands.update(_pattern_commands())
+        return self._commands
+
+    @commands.setter
+    def commands(self, value: Any) -> None:
+        self._commands, self._pending = value, True
+
+
 pattern_app = typer.Typer(
+    cls=_PatternGroup,
     help="Generate a parametric crease pattern (mm).\n\nExample: fabkit pattern miura --rows 6 --cols 8 -o miura.fold",
     no_args_is_help=True,
 )
@@ -150,16 +169,18 @@ def _param_help(generator: Callable[..., Any], name: str) -> str:
     return ""
 
 
-def _register_patterns() -> None:
+def _pattern_commands() -> dict[str, Any]:
+    """The click commands of the pattern generators, by name (built as ``pattern_app`` would)."""
     try:
         from fabkit.patterns import GENERATORS
     except ImportError:  # pragma: no cover - the package ships with fabkit
-        return
+        return {}
+    generators = typer.Typer(no_args_is_help=True, rich_markup_mode=None)
     for name, generator in GENERATORS.items():
-        pattern_app.command(name)(_pattern_command(name, generator))
-
-
-_register_patterns()
+        generators.command(name)(_pattern_command(name, generator))
+    if len(GENERATORS) == 1:  # pragma: no cover - typer builds a lone command without a group
+        generators.callback()(lambda: None)
+    return dict(typer.main.get_group(generators).commands)
 
 
 # ----------------------------------------------------------------- convert
