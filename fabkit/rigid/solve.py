@@ -2,20 +2,32 @@
 
 ``C`` (m, n) is rank-deficient at every state (its null space is the motion) and
 badly so at the flat state; its rows are redundant on quad meshes (rank n - 1 of
-3 V_in rows on a Miura-ori). Its pseudo-inverse is applied through one sparse LU
-(SuperLU, minimum degree on ``A + A^T``, symmetric mode) of a regularised Gram
-matrix, ``C^T C + eps I`` (n x n) or ``C C^T + eps I`` (m x m), whichever is smaller;
-``eps`` is ``1e-10`` of the mean diagonal, so directions with singular values far
-above ``1e-5`` are resolved exactly and the rest are damped (Levenberg-Marquardt).
+3 V_in rows on a Miura-ori). Its pseudo-inverse is applied through one sparse
+factorisation of a regularised Gram matrix, ``C^T C + eps I`` (n x n) or
+``C C^T + eps I`` (m x m), whichever is smaller; ``eps`` is ``1e-10`` of the mean
+diagonal, so directions with singular values far above ``1e-5`` are resolved exactly
+and the rest are damped (Levenberg-Marquardt).
+
+The factorisation (:data:`BACKEND`) is CHOLMOD's simplicial LDL^T where scikit-sparse
+is installed: it forms the Gram matrix from ``C`` itself, and its AMD analysis is done
+once per linkage (the pattern of ``C`` is the same at every state), so a step pays only
+the numeric factorisation: 4-5x SuperLU's time on a 40 x 40 Miura-ori, 3x on 150 x 150.
+Otherwise SuperLU (minimum degree on ``A + A^T``, symmetric mode), always there.
 
 A motion step factorises once, at its predicted point. The corrector's later
 iterations use the exact Jacobian of the current point, solved by conjugate
-gradients preconditioned with that factorisation: a stale factorisation used
-directly (chord Newton) stalls, because redundant rows leave part of the residual
-outside its range. The next step's tangent reuses the factorisation too.
+gradients preconditioned with that factorisation, only as accurately as the outer
+error needs (inexact Newton): a stale factorisation used directly (chord Newton)
+stalls, because redundant rows leave part of the residual outside its range. The next
+step's tangent reuses the factorisation too. Reusing it for the next step's corrector
+as well does not pay: measured on Miura-ori, a factorisation one step old needs 15-20
+conjugate-gradient iterations where a fresh one needs 3, more than a CHOLMOD
+refactorisation costs at 40 x 40 and as much at 150 x 150.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,11 +43,12 @@ JACOBIAN_AHEAD = 1e2
 """Newton evaluates the next Jacobian with the residual when ``JACOBIAN_AHEAD * err**2 > tol``
 (the next iterate is not expected to converge), saving a second pass over the loops."""
 
-BACKEND = "auto"
+BACKEND = os.environ.get("FABKIT_RIGID_BACKEND", "auto")
 """Sparse factorisation of the Gram matrix: ``"cholmod"`` (SuiteSparse CHOLMOD through
 scikit-sparse: simplicial LDL^T, its fill-reducing analysis done once per sparsity pattern
 and reused), ``"superlu"`` (scipy's SuperLU in symmetric mode, the fallback, always there),
-or ``"auto"``: CHOLMOD where scikit-sparse imports, else SuperLU."""
+or ``"auto"`` (default; environment ``FABKIT_RIGID_BACKEND``): CHOLMOD where scikit-sparse
+imports, else SuperLU."""
 
 
 def backend() -> str:
