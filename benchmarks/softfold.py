@@ -116,12 +116,26 @@ def median_time(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
+def cpu_total(fm: FoldMap, repeat: int) -> float:
+    """Best process CPU seconds of a cold pre-processing + fold field + global folding (direct)."""
+    from fabkit.softfold.globalfold import fold_globally
+
+    def once() -> None:
+        folder = SoftFolder(fm)
+        alpha, theta = folder.node_field([f.magnitude for f in fm.folds], [f.sharpness for f in fm.folds])
+        fold_globally(folder.graph, alpha, theta, frame_solver="direct")
+
+    return best_time(lambda k: once(), repeat)[1]
+
+
 def part1(repeat: int) -> None:
-    print("Part 1: the sizes of Table 1 (times in ms; ratio = paper / ours)")
-    head = f"{'figure':16s} {'#V':>11s} {'#CV':>9s} | {'pre-processing':>20s} | {'fold field':>18s} | {'global folding':>20s} | {'re-solve':>8s} {'total x':>7s}"
+    print("Part 1: the sizes of Table 1 (times in ms, median wall; ratio = paper / ours; total x CPU: the paper's")
+    print("total over our best process CPU time of pre + field + global, robust to the load of a shared machine)")
+    head = (f"{'figure':16s} {'#V':>11s} {'#CV':>9s} | {'pre-processing':>20s} | {'fold field':>18s} | "
+            f"{'global folding':>20s} | {'re-solve':>8s} {'total x':>7s} {'CPU x':>6s}")
     print(head)
     print("-" * len(head))
-    worst = math.inf
+    worst = worst_cpu = math.inf
     for name, (pv, pf, pcv, ppre, pfield, pglob) in TABLE_1.items():
         fm, folder = tuned(lambda h, n=name: table_map(n, 1.0 if h is None else h), pv)
         pre = median_time(lambda: SoftFolder(fm), repeat)
@@ -139,13 +153,16 @@ def part1(repeat: int) -> None:
         resolve = median_time(lambda: folder.fold(magnitudes=mags + step * np.sign(mags)), repeat)
         v, cv = folder.mesh.num_vertices, len(folder.mesh.constraint_vertices)
         total = (ppre + pfield + pglob) / (1e3 * (pre + field + glob))
+        by_cpu = (ppre + pfield + pglob) / (1e3 * cpu_total(fm, repeat))
         worst = min(worst, total)
+        worst_cpu = min(worst_cpu, by_cpu)
         print(
             f"{name:16s} {v:5d} ({pv:4d}) {cv:4d}({pcv:3d}) | {1e3 * pre:6.1f} ({ppre:4.0f}) x{ppre / (1e3 * pre):5.1f} | "
             f"{1e3 * field:5.2f} ({pfield:3.1f}) x{pfield / (1e3 * field):5.2f} | "
-            f"{1e3 * glob:6.1f} ({pglob:4.0f}) x{pglob / (1e3 * glob):5.1f} | {1e3 * resolve:8.1f} x{total:6.1f}"
+            f"{1e3 * glob:6.1f} ({pglob:4.0f}) x{pglob / (1e3 * glob):5.1f} | {1e3 * resolve:8.1f} x{total:6.1f} "
+            f"x{by_cpu:5.1f}"
         )
-    print(f"worst total ratio (pre + field + global): x{worst:.1f} (aim: x{AIM:g})")
+    print(f"worst total ratio (pre + field + global): x{worst:.1f} wall, x{worst_cpu:.1f} CPU (aim: x{AIM:g})")
     session_table(repeat)
 
 

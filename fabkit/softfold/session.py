@@ -166,6 +166,7 @@ class SoftFoldSession:
         self._upper_source = structure.ff[np.flatnonzero(keep)][index.data.astype(np.int64) - 1]
         self._fa_sel = [np.flatnonzero(structure.fa_cols == j) for j in range(3)]
         self._factor: _FrameFactor | None = None
+        self._last_method = ""
         self._base_Q = np.broadcast_to(np.eye(3), (n_pairs, 3, 3)).copy()  # the rotations factored
         self._base_changed = np.zeros(n_pairs, dtype=bool)  # pairs whose rotation changed since
         self._Z = np.zeros((len(structure.inverse), 0))  # columns H_0^-1 E_node, 3 per node
@@ -270,9 +271,13 @@ class SoftFoldSession:
 
     def _solve_frames(self) -> tuple[NDArray, str]:
         graph, structure = self.graph, self._structure
-        frames = _tree_frames_if_exact(graph, self._Q)
-        if frames is not None:
-            return frames, "tree"
+        # the tree's frames are a shortcut for developable fields (the direct solve gives them too, to
+        # rounding): tried while the states are developable, and until the first factorization
+        if self._factor is None or self._last_method == "tree":
+            frames = _tree_frames_if_exact(graph, self._Q)
+            if frames is not None:
+                self._last_method = "tree"
+                return frames, "tree"
         m = len(structure.inverse)
         vals = -self._values[structure.fa]
         rhs = np.zeros((m, 3))
@@ -281,6 +286,7 @@ class SoftFoldSession:
         with single_threaded_blas():  # small dense products: waking BLAS threads costs more than they do
             x = self._low_rank_solve(rhs)
         if x is not None:
+            self._last_method = "low-rank"
             return _frames_from(graph, x, structure.inverse), "low-rank"
         data = self._values[self._upper_source]
         if self._factor is None:
@@ -291,6 +297,7 @@ class SoftFoldSession:
         self._base_Q = self._Q.copy()
         self._base_changed[:] = False
         self._column_of[:] = -1
+        self._last_method = "direct"
         return _frames_from(graph, self._factor.solve(rhs), structure.inverse), "direct"
 
     def _low_rank_solve(self, rhs: NDArray) -> NDArray | None:
