@@ -115,6 +115,49 @@ def rotation_log(matrices: NDArray) -> NDArray[np.float64]:
     return out
 
 
+def _compose(w, x, y, z, bw, bv) -> NDArray[np.float64]:
+    """Hamilton products (4, k) of quaternions (w, x, y, z) (k,) each and (bw (k,), bv (3, k))."""
+    bx, by, bz = bv
+    return np.stack(
+        [
+            w * bw - x * bx - y * by - z * bz,
+            w * bx + x * bw + y * bz - z * by,
+            w * by - x * bz + y * bw + z * bx,
+            w * bz + x * by - y * bx + z * bw,
+        ]
+    )
+
+
+def _rotate(w, x, y, z, v: NDArray) -> NDArray[np.float64]:
+    """Vectors v (3, k) rotated by unit quaternions (w, x, y, z) (k,) each: (3, k)."""
+    vx, vy, vz = v
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.stack([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)])
+
+
+def _quaternion_log(q: NDArray) -> NDArray[np.float64]:
+    """Rotation vectors (k, 3) of unit quaternions q (4, k), angles in [0, pi]."""
+    sign = np.where(q[0] < 0.0, -1.0, 1.0)  # q and -q are one rotation
+    w, v = q[0] * sign, q[1:] * sign
+    norm = np.sqrt((v * v).sum(axis=0))
+    angle = 2.0 * np.arctan2(norm, w)
+    scale = np.where(norm > 1e-300, angle / np.where(norm > 1e-300, norm, 1.0), 2.0)
+    return (v * scale).T
+
+
+def _quaternion_matrices(q: NDArray) -> NDArray[np.float64]:
+    """Rotation matrices (k, 3, 3) of unit quaternions q (4, k)."""
+    w, x, y, z = q
+    return np.stack(
+        [
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        ],
+        axis=1,
+    ).reshape(-1, 3, 3)
+
+
 # ------------------------------------------------------------------- the linkage
 @dataclass(frozen=True, eq=False)
 class Linkage:
@@ -203,27 +246,31 @@ class Linkage:
         plan = self._plan
         values = np.asarray(values, dtype=np.float64)
         n_loops = self.num_loops
-        # rotations of every crossing, position-major (position k of every loop that long)
-        angles = values[plan.sorted_variables]
-        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
-        rots = (plan.sorted_outer + c * plan.sorted_rest + s * plan.sorted_skew).reshape(-1, 3, 3)
-        acc = np.empty((n_loops, 3, 3))
-        cols = np.empty((len(angles), 3)) if jacobian else None
+        # unit quaternions (w, x, y, z) of every crossing, position-major (position k of
+        # every loop that long), composed per loop; rotations act on the hinge directions
+        half = 0.5 * values[plan.sorted_variables]
+        sin = np.sin(half)
+        rot_w, rot_v = np.cos(half), plan.sorted_axes_t * sin  # (N,), (3, N)
+        q = np.empty((4, n_loops))
+        cols = np.empty((len(half), 3)) if jacobian else None
         bounds = plan.bounds
         if len(bounds) > 1:
             a, b = bounds[0], bounds[1]
-            acc[: b - a] = rots[a:b]  # identity @ first rotation
+            q[0, : b - a], q[1:, : b - a] = rot_w[a:b], rot_v[:, a:b]  # identity times the first rotation
             if jacobian:
                 cols[a:b] = plan.sorted_axes[a:b]
         for k in range(1, len(bounds) - 1):
             a, b = bounds[k], bounds[k + 1]
-            active = acc[: b - a]
+            w, x, y, z = q[:, : b - a]
             if jacobian:
-                cols[a:b] = np.matmul(active, plan.sorted_axes[a:b, :, None])[:, :, 0]
-            np.matmul(active, rots[a:b], out=active)
-        acc = acc[plan.inverse_order]  # back to loop order
-        closed = acc if plan.closing_identity else acc @ self.loop_closing
-        res = [rotation_log(closed).ravel()]
+                cols[a:b] = _rotate(w, x, y, z, plan.sorted_axes_t[:, a:b]).T
+            q[:, : b - a] = _compose(w, x, y, z, rot_w[a:b], rot_v[:, a:b])
+        q = q[:, plan.inverse_order]  # back to loop order
+        if plan.closing_identity:
+            closed_log = _quaternion_log(q)
+        else:
+            closed_log = rotation_log(_quaternion_matrices(q) @ self.loop_closing)
+        res = [closed_log.ravel()]
         hole_cols = []
         for hole in self.holes:
             r, c = _hole_evaluate(hole, values, self.length_scale, jacobian)
@@ -248,9 +295,7 @@ class _Plan:
     bounds: tuple[int, ...]  # offsets of each position's crossings in the position-major order
     sorted_variables: NDArray[np.int64]  # (N,) variable of each crossing, position-major
     sorted_axes: NDArray[np.float64]  # (N, 3) its hinge direction
-    sorted_outer: NDArray[np.float64]  # (N, 9) a a^T (Rodrigues: R = a a^T + c (I - a a^T) + s [a]x)
-    sorted_rest: NDArray[np.float64]  # (N, 9) I - a a^T
-    sorted_skew: NDArray[np.float64]  # (N, 9) [a]x
+    sorted_axes_t: NDArray[np.float64]  # (3, N) the same, by component
     closing_identity: bool  # every loop_closing is the identity
     inverse_order: NDArray[np.int64]  # sorted position of each loop
     permutation: NDArray[np.int64]  # CSR entry order from the raw (position-major crossings, then holes) data
@@ -282,10 +327,6 @@ def _make_plan(lk: Linkage) -> _Plan:
     flat = np.concatenate(positions) if positions else np.zeros(0, dtype=np.int64)
     bounds = tuple(int(b) for b in np.cumsum([0] + [len(p) for p in positions]))
     axes = np.ascontiguousarray(lk.crossing_axes[flat], dtype=np.float64).reshape(-1, 3)
-    outer = (axes[:, :, None] * axes[:, None, :]).reshape(-1, 9)
-    rest = np.eye(3).ravel()[None, :] - outer
-    x, y, z, o = axes[:, 0], axes[:, 1], axes[:, 2], np.zeros(len(axes))
-    skew = np.stack([o, -z, y, z, o, -x, -y, x, o], axis=1)
     closing_identity = bool(np.array_equal(lk.loop_closing, np.broadcast_to(np.eye(3), lk.loop_closing.shape)))
     rank = np.empty(len(flat), dtype=np.int64)  # position-major index of each crossing
     rank[flat] = np.arange(len(flat))
@@ -312,7 +353,7 @@ def _make_plan(lk: Linkage) -> _Plan:
     indptr = np.zeros(lk.num_constraints + 1, dtype=np.int64)
     np.cumsum(np.bincount(unique_rows, minlength=lk.num_constraints), out=indptr[1:])
     return _Plan(
-        positions, bounds, lk.crossing_variables[flat], axes, outer, rest, skew, closing_identity,
+        positions, bounds, lk.crossing_variables[flat], axes, np.ascontiguousarray(axes.T), closing_identity,
         inverse, source, groups, unique_cols, indptr,
     )
 
