@@ -174,7 +174,14 @@ def _drive_slider(browser, served: Served, shots: Path, name: str,  # noqa: ANN0
         _check_picture(rgb0, f"{name} at 0%")
         _check_picture(rgb70, f"{name} at 70%")
         assert np.abs(rgb70 - rgb0).mean() > 0.5, "the picture did not change when the slider moved"
-        if panels:  # the thick panels toggle, then the collision check (trimmed for 90%: they collide beyond)
+        if panels:  # the FOLD button downloads the state shown; the thick panels; the collision check
+            with page.expect_download() as download:
+                page.get_by_role("button", name="FOLD").click()
+            saved = shots / download.value.suggested_filename
+            download.value.save_as(saved)
+            from fabkit.io import read
+
+            assert abs(read(saved).final.percent - _percent(folded)) < 1e-6
             page.get_by_role("checkbox", name="thick panels").check()
             thick = _settled_screenshot(page, shots / f"{name}-70-panels.png", differs_from=rgb70)
             _check_picture(thick, f"{name} thick panels at 70%")
