@@ -317,3 +317,25 @@ def test_strain_colours_cover_the_sheet_and_play_reaches_the_end():
         assert v.percent == 80.0 and v.gui["slider"].value == 80.0 and v.pushes > pushes
     finally:
         v.stop()
+
+
+def test_a_fold_file_gives_its_own_frames_cut_at_percent_with_their_strain(tmp_path, folded):
+    from fabkit.compliant.motion import CompliantMotion
+    from fabkit.io import write
+    from fabkit.view.command import load_view_motion
+
+    cp = folded.crease_pattern
+    n = len(folded)
+    strain = np.outer(np.arange(1, n + 1), np.linspace(1e-4, 2e-4, cp.num_faces))
+    motion = CompliantMotion(cp, folded.vertices_coords, folded.edges_foldAngle, folded.percents, strain,
+                             np.zeros((n, cp.num_edges)), {})
+    write(tmp_path / "c.fold", motion)
+
+    def no_fold(_):  # noqa: ANN001, ANN202 - a file with frames is never folded again
+        raise AssertionError("folded")
+
+    vm = load_view_motion(tmp_path / "c.fold", no_fold)
+    assert vm.model == "frames of the file" and np.allclose(vm.percents[1:], folded.percents)
+    assert vm.strain is not None and np.allclose(vm.strain[1:], strain, rtol=1e-9)
+    cut = load_view_motion(tmp_path / "c.fold", no_fold, percent=50.0)
+    assert cut.max_percent == 50.0 and np.allclose(cut.coords[-1], state_at(vm, 50.0).vertices_coords)
