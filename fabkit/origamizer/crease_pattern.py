@@ -489,6 +489,9 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
             anchor[c], role[c] = vert, kind_
             if kind_ == "axis":
                 axis_edge[c] = edge
+    # pieces thinner than the CreasePattern's own area floor (1e-12 of its size squared) are dropped
+    sliver = 1e-11 * max(1.0, float(np.ptp(coords, axis=0).max())) ** 2
+    slivers = 0
     faces, kinds, sources = [], [], []
     edge_tags: dict[tuple[int, int], list[str]] = {}
     offset = 0
@@ -511,7 +514,10 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
             if a != b:
                 clean.append(a)
                 clean_tags.append(tags[k])
-        if len(clean) < 3 or abs(_signed_area(coords[clean])) <= 1e-12 * scale * scale:
+        if len(clean) < 3:
+            continue
+        if abs(_signed_area(coords[clean])) <= sliver:
+            slivers += 1
             continue
         if _signed_area(coords[clean]) < 0:
             raise InputError(f"a sheet piece ({['face', 'edge molecule', 'vertex molecule'][kind]} {src}) "
@@ -572,6 +578,7 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
     areas = cp.faces_area
     report = {
         "consistency": consistency,
+        "sliver_pieces_dropped": slivers,
         "fallback_molecules": int(fallback),
         "vertex_molecules": int(molecule_count),
         "area_faces": float(areas[kinds_a == KIND_FACE].sum()),
