@@ -218,12 +218,15 @@ def solve_theta(rings: Rings, *, convex_paper: bool = True, turning_cap: float =
     x0 = solver.min_norm(b)
     n_int = len(rings.interior_edges)
     n = rings.num_vars
-    T, alpha = _turning_rows(rings)
+    T_all, alpha_all = _turning_rows(rings)
     use = _constrained_slots(rings)
-    T, alpha = T[use], alpha[use]
+    T, alpha = T_all[use], alpha_all[use]
+    inner = use & ~_outside_adjacent_slots(rings)
+    T_in, alpha_in = T_all[inner], alpha_all[inner]
     lim = np.pi - THETA_MARGIN
     F = _forced_zero_rows(rings)
-    levels = [("convex_paper", "theta_range", "Theta_range"), ("theta_range", "Theta_range"), ("theta_range",)]
+    levels = [("convex_paper", "theta_range", "Theta_range"), ("theta_range", "Theta_range"),
+              ("theta_range", "Theta_range_inner"), ("theta_range",)]
     if not convex_paper:
         levels = levels[1:]
     for held in levels:
@@ -236,6 +239,9 @@ def solve_theta(rings: Rings, *, convex_paper: bool = True, turning_cap: float =
         if "Theta_range" in held:
             rows += [T, -T]
             rhs += [min(lim, turning_cap) - alpha, alpha]
+        if "Theta_range_inner" in held:
+            rows += [T_in, -T_in]
+            rhs += [min(lim, turning_cap) - alpha_in, alpha_in]
         rows.append(F)
         rhs.append(np.zeros(F.shape[0]))
         if _feasible(x0, lo, hi, rows, rhs):
@@ -257,6 +263,12 @@ def solve_theta(rings: Rings, *, convex_paper: bool = True, turning_cap: float =
             return x, float(np.abs(C @ x - b).max(initial=0.0)), held
     x = solver.project(x0, b)
     return x, float(np.abs(C @ x - b).max(initial=0.0)), ()
+
+
+def _outside_adjacent_slots(rings: Rings) -> NDArray[np.bool_]:
+    """Slots whose corner touches the outside gap (a corner of the paper's boundary)."""
+    out = rings.gap_edge < 0
+    return out | out[_prev_slot(rings)]
 
 
 def _forced_zero_rows(rings: Rings) -> sp.csr_matrix:

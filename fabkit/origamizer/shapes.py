@@ -110,3 +110,18 @@ def qbert(size: float = 1.0) -> Surface:
                 f = f[::-1]
             faces.append(tuple(f))
     return _surface(np.array(verts), faces)
+
+
+def torus(n: int = 12, m: int = 8, major: float = 2.0, minor: float = 0.7, triangles: bool = True) -> Surface:
+    """A closed torus (genus 1) of n x m quads (each split in two when ``triangles``), outward."""
+    u = 2 * np.pi * np.arange(n)[:, None] / n
+    w = 2 * np.pi * np.arange(m)[None, :] / m
+    ring = np.broadcast_to(major + minor * np.cos(w), (n, m))
+    v = np.stack([ring * np.cos(u), ring * np.sin(u), np.broadcast_to(minor * np.sin(w), ring.shape)], axis=-1)
+    idx = lambda i, j: (i % n) * m + (j % m)  # noqa: E731
+    faces = []
+    for i in range(n):
+        for j in range(m):
+            a, b, c, d = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
+            faces += [(a, b, c), (a, c, d)] if triangles else [(a, b, c, d)]
+    return _surface(v.reshape(-1, 3), faces)

@@ -187,6 +187,17 @@ def test_cube_cut_open(models):
     assert res.summary["efficiency"] == pytest.approx(1.0)  # the net itself: no tuck needed
 
 
+def test_auto_cut_opens_a_torus_to_a_disk():
+    torus = shapes.torus()
+    assert mesh.topology(torus) == (0, 0, 1)
+    disk, info = mesh.prepare(torus, cut="auto")
+    assert info["genus"] == 1 and info["cut_edges"] > 0
+    assert mesh.topology(disk) == (1, 1, 0)
+    assert disk.area() == pytest.approx(torus.area(), rel=1e-12)
+    # a cut vertex is copied once per wedge, every copy keeps its position
+    np.testing.assert_array_equal(disk.vertices, torus.vertices[disk.source])
+
+
 def test_closed_surface_without_cut_is_refused():
     with pytest.raises(InputError, match="not a topological disk .*--cut auto"):
         origamize(shapes.cube())
