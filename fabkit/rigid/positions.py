@@ -106,12 +106,27 @@ def tree_hinge_ids(h: Hinges, num_faces: int) -> NDArray[np.int64]:
     return np.sort(first).astype(np.int64)
 
 
+_PLAIN: "weakref.WeakKeyDictionary[Hinges, bool]" = weakref.WeakKeyDictionary()
+
+
+def _plain_gauges(h: Hinges) -> bool:
+    """Whether every hinge's gauge is the identity (no seams), cached per hinge set."""
+    plain = _PLAIN.get(h)
+    if plain is None:
+        plain = _PLAIN[h] = bool(np.array_equal(h.gauges, np.broadcast_to(np.eye(3), h.gauges.shape)))
+    return plain
+
+
 def _hinge_transforms(h: Hinges, idx: NDArray, angles: NDArray, forward: NDArray) -> tuple[NDArray, NDArray]:
     """Transforms (k, 3, 3), (k, 3) taking a child face's flat frame to its parent's."""
-    rot = rotations(h.axes[idx], angles)
     p = h.points[idx]
-    t_rot = p - np.einsum("kij,kj->ki", rot, p)
     g = h.gauges[idx]
+    if _plain_gauges(h):
+        # no seams: backward is the rotation by -angle about the same line
+        rot = rotations(h.axes[idx], np.where(forward, angles, -angles))
+        return rot, p - (rot @ p[:, :, None])[:, :, 0]
+    rot = rotations(h.axes[idx], angles)
+    t_rot = p - np.einsum("kij,kj->ki", rot, p)
     g_rot = np.zeros((len(idx), 3, 3))
     g_rot[:, :2, :2] = g[:, :2, :2]
     g_rot[:, 2, 2] = 1.0
