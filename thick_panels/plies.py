@@ -204,12 +204,15 @@ def _prism(bottom: NDArray, top: NDArray, z0: float, z1: float) -> tuple[NDArray
     verts = np.vstack([np.column_stack([bottom, np.full(m, z0)]), np.column_stack([top, np.full(m, z1)])])
     scale = max(float(np.ptp(verts[:, :2], axis=0).max()), 1e-300)
     ids = np.arange(2 * m)
+    merged = False
     # merge consecutive coincident vertices within each ring
-    for ring in (slice(0, m), slice(m, 2 * m)):
-        r = np.arange(2 * m)[ring]
-        for a, b in zip(r, np.roll(r, -1)):
-            if np.linalg.norm(verts[a] - verts[b]) <= 1e-9 * scale:
-                ids[ids == ids[b]] = ids[a]
+    for start in (0, m):
+        ring = verts[start : start + m]
+        step = np.concatenate((ring[1:], ring[:1])) - ring
+        for k in np.flatnonzero(np.einsum("ij,ij->i", step, step) <= (1e-9 * scale) ** 2).tolist():
+            a, b = start + k, start + (k + 1) % m
+            ids[ids == ids[b]] = ids[a]
+            merged = True
     up = z1 > z0
     faces = []
     lo = list(range(m))
@@ -219,6 +222,8 @@ def _prism(bottom: NDArray, top: NDArray, z0: float, z1: float) -> tuple[NDArray
     sides = [[i, (i + 1) % m, m + (i + 1) % m, m + i] for i in range(m)]
     if not up:
         sides = [s[::-1] for s in sides]
+    if not merged:  # every vertex its own: the loops as they are
+        return verts, [bottom_face, top_face] + sides
     for f in [bottom_face, top_face] + sides:
         loop = [int(ids[v]) for v in f]
         loop = [v for i, v in enumerate(loop) if v != loop[i - 1]]
