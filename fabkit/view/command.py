@@ -77,7 +77,7 @@ def view_command(
     if export is not None:
         from fabkit.view.export import static_page
 
-        static_page(vm, export, thickness=thickness, trim=trim, panels=panels)
+        static_page(vm, export, thickness=thickness, trim=trim, panels=panels, title=Path(source).name)
         yield f"{what} -> {export}"
         return
     from fabkit.view.server import Viewer

@@ -53,7 +53,7 @@ def state_file(
 
 def static_page(
     vm: Any, path: PathLike, *, thickness: float = 3.0, trim: float | None = None, panels: bool = False,
-    states: int = PAGE_STATES, seconds: float = PAGE_SECONDS,
+    states: int = PAGE_STATES, seconds: float = PAGE_SECONDS, title: str = "",
 ) -> Path:
     """Write a self-contained HTML page that plays the motion ``vm`` (a :class:`ViewMotion`).
 
@@ -66,7 +66,7 @@ def static_page(
     path = Path(path)
     if path.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"writes an .html page, got {str(path)!r}", where="--export")
-    viewer = Viewer(vm, port=free_port(), thickness=thickness, trim=trim, gui=False)
+    viewer = Viewer(vm, title=title, port=free_port(), thickness=thickness, trim=trim, gui=False)
     try:
         if panels:
             viewer.panel_meshes()  # refuses, saying why, a motion whose panels bend

@@ -115,8 +115,13 @@ class Viewer:
         self.show_collisions = False
         self.show_strain = vm.strain is not None
         self.gui: dict[str, Any] = {}
+        self.caption = None
         if gui:
             self._build_gui()
+        else:  # the static page has no controls: a caption says the percent
+            lo = self.layout.place_pattern(vm.crease_pattern).min(axis=0) - np.array([0.0, 0.2, 0.0])
+            self.caption = self.server.scene.add_label("/caption", self._caption(), position=tuple(lo),
+                                                       anchor="top-left")
         if panels:
             self.set_panels(True)
         self.set_percent(0.0)
@@ -230,6 +235,9 @@ class Viewer:
             text += f"; strain up to {float(strain.max(initial=0.0)):.3g} (red: {top:.3g})"
         return text
 
+    def _caption(self) -> str:
+        return f"{self.title or 'fabkit view'}: {self.percent:.0f}% ({self.vm.model})"
+
     # ------------------------------------------------------------ state
     def state(self) -> FoldedState:
         """The state shown now."""
@@ -253,6 +261,8 @@ class Viewer:
                         node.vertices = moved[ids]
                 if "readout" in self.gui:
                     self.gui["readout"].content = self._readout(state)
+                if self.caption is not None:
+                    self.caption.text = self._caption()
             self.server.flush()  # send now, not at the end of viser's 1/60 s window
             self.pushes += 1
 

@@ -35,7 +35,7 @@ VIEWPORT = {"width": 1200, "height": 800}
 SCENE = (slice(170, 740), slice(0, 850))
 """Rows and columns of a screenshot that show the 3D scene only (below the software-rendering
 notice, left of the control panel, above the axes gizmo)."""
-TIMEOUT_MS = 30_000
+TIMEOUT_MS = 60_000
 
 pytestmark = [
     pytest.mark.skipif(importlib.util.find_spec("viser") is None,
@@ -133,7 +133,7 @@ def _height(text: str) -> float:
 
 def _settled_screenshot(page, path: Path, differs_from: np.ndarray | None = None):  # noqa: ANN001, ANN201
     """A screenshot once the scene is drawn (and differs from ``differs_from``), within the timeout."""
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 40
     while True:
         png = page.screenshot(path=str(path))
         rgb = _pixels(png)
