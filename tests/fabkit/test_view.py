@@ -339,3 +339,22 @@ def test_a_fold_file_gives_its_own_frames_cut_at_percent_with_their_strain(tmp_p
     assert vm.strain is not None and np.allclose(vm.strain[1:], strain, rtol=1e-9)
     cut = load_view_motion(tmp_path / "c.fold", no_fold, percent=50.0)
     assert cut.max_percent == 50.0 and np.allclose(cut.coords[-1], state_at(vm, 50.0).vertices_coords)
+
+
+@needs_viser
+def test_static_page_with_panels_holds_their_meshes(tmp_path, folded):
+    import base64
+
+    from fabkit.view.export import static_page
+
+    vm = view_motion(folded)
+    plain = static_page(vm, tmp_path / "plain.html", states=4)
+    thick = static_page(vm, tmp_path / "thick.html", panels=True, trim=70.0, states=4)
+
+    def scene_bytes(path: Path) -> int:
+        data = re.search(r'__VISER_EMBED_DATA__="([^"]+)"', path.read_text()).group(1)
+        return len(base64.b64decode(data))
+
+    assert scene_bytes(thick) > 2 * scene_bytes(plain)  # the plies' vertices in every recorded state
+    with pytest.raises(Exception, match="--export"):
+        static_page(vm, tmp_path / "page.png")
