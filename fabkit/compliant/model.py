@@ -159,9 +159,41 @@ def _third_vertex(tris: NDArray, a: NDArray, b: NDArray) -> NDArray[np.int64]:
 # --------------------------------------------------------------- energy
 @dataclass(frozen=True)
 class Load:
-    """The hinge springs' rest angles (H,) radians: target x load fraction (0 for facets)."""
+    """The hinge springs' rest angles (H,) radians: target x load fraction (0 for facets);
+    ``guard``: stiffness, in multiples of a crease's own, of a one-sided spring that
+    resists a crease with a target crossing flat to the wrong side (0: none); ``cap``: a
+    fraction of the targets that no crease may pass, held by a one-sided spring of the
+    same stiffness (None: no cap; the leading creases held where a fold snaps through)."""
 
     rest: NDArray[np.float64]
+    guard: float = 0.0
+    cap: float | None = None
+
+
+def _hinge_terms(model: BarHinge, rho: NDArray, load: Load) -> tuple[float, NDArray, NDArray]:
+    """Hinge energy (N mm), moments dE/drho (H,) and stiffnesses d2E/drho2 (H,) at angles rho.
+
+    Each hinge: ``K (rho - rest)^2 / 2``; a crease with a target also
+    ``guard K min(0, sign(target) rho)^2 / 2`` (zero on its own side of flat) and, with
+    a cap, ``guard K max(0, sign(target) rho - cap |target|)^2 / 2``.
+    """
+    kh = model.hinge_stiffness
+    moment = kh * (rho - load.rest)
+    e = 0.5 * float(np.sum(kh * (rho - load.rest) ** 2))
+    stiff = kh
+    if load.guard:
+        s = np.sign(model.hinge_target)
+        wrong = np.minimum(s * rho, 0.0)  # 0 for facets (s = 0) and creases on their side
+        kg = load.guard * kh
+        e += 0.5 * float(np.sum(kg * wrong**2))
+        moment = moment + kg * wrong * s
+        stiff = kh + kg * (wrong < 0)
+        if load.cap is not None:
+            over = np.maximum(s * rho - load.cap * np.abs(model.hinge_target), 0.0)  # 0 for facets
+            e += 0.5 * float(np.sum(kg * over**2))
+            moment = moment + kg * over * s
+            stiff = stiff + kg * (over > 0)
+    return e, moment, stiff
 
 
 def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray) -> NDArray[np.float64]:
@@ -175,9 +207,7 @@ def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray) -> float
     d = x[model.bars[:, 1]] - x[model.bars[:, 0]]
     stretch = np.linalg.norm(d, axis=1) - model.bar_length
     rho = unwrapped_angles(model, x, reference)
-    out = 0.5 * float(np.sum(model.bar_stiffness * stretch**2))
-    out += 0.5 * float(np.sum(model.hinge_stiffness * (rho - load.rest) ** 2))
-    return out
+    return 0.5 * float(np.sum(model.bar_stiffness * stretch**2)) + _hinge_terms(model, rho, load)[0]
 
 
 def energy_parts(
@@ -192,9 +222,8 @@ def energy_parts(
     stretch = length - model.bar_length
     kb = model.bar_stiffness
     rho = unwrapped_angles(model, x, reference)
-    kh = model.hinge_stiffness
-    moment = kh * (rho - load.rest)
-    e = 0.5 * float(np.sum(kb * stretch**2)) + 0.5 * float(np.sum(kh * (rho - load.rest) ** 2))
+    e_hinge, moment, kh = _hinge_terms(model, rho, load)
+    e = 0.5 * float(np.sum(kb * stretch**2)) + e_hinge
     grad = np.zeros((nv, 3))
     f = (kb * stretch)[:, None] * u
     np.add.at(grad, b, f)

@@ -49,6 +49,13 @@ MAX_LOAD = 1.25
 
 MAX_LOAD_UPDATES = 30
 
+HOLD_UPDATES = 8
+
+HOLD_LOAD = 1.1
+"""Where a fold snaps past a frame's percent, the held state is found under this times the load
+that snaps."""
+"""Corrections of the cap where a fold snaps past a frame's percent (see ``_load_for_percent``)."""
+
 CHORD_RATE = 0.25
 """Chord (modified Newton) steps reuse the last factorisation while each Newton decrement is
 below this fraction of the last one (and the full step is accepted); otherwise the Hessian
@@ -72,6 +79,14 @@ chord step's decrement counts there as it is)."""
 LIMIT_SLACK = 1e-4
 """Radians: the line search accepts no step that takes a crease further than this (or than it
 already is) onto the wrong side of flat, or a hinge beyond +-pi: creases keep their signs."""
+
+PREDICTOR_TURN = 0.25 * np.pi
+"""Radians: an extrapolated start that turns a hinge further than this from the last state (or
+through its other face) is not used; the step starts from the last state."""
+
+SIGN_GUARD = 1e5
+"""Default ``Newton.guard``: a crease on the wrong side of flat is held back by a spring this
+many times stiffer than its own (a one-sided quadratic penalty, :class:`~fabkit.compliant.model.Load`)."""
 
 FLIP_TOLERANCE = 1e-3
 """Radians a crease may sit on the wrong side of flat before it counts as flipped."""
@@ -97,6 +112,8 @@ class Newton:
     max_iterations: int = 100
     step_tolerance: float = 1e-11
     gradient_tolerance: float = 1e-12
+    guard: float = SIGN_GUARD
+    """Stiffness (times a crease's) of the one-sided spring against a crease crossing flat."""
     keep_signs: bool = False
     """Line search refuses steps that flip a crease or pass +-pi (an active limit). Off by
     default: on the square twist and waterbomb tessellation it stalls the fold (refused
@@ -221,6 +238,7 @@ def _newton(
     while it < settings.max_iterations:
         it += 1
         allowed = max(_limits(model, reference), LIMIT_SLACK) if settings.keep_signs else np.inf
+        turn = np.maximum(np.abs(reference), np.pi) + LIMIT_SLACK  # no hinge turns on through its other face
         chord = False
         d = None
         if chord_ok and factor.lu is not None:
@@ -244,7 +262,11 @@ def _newton(
             dx[free] = alpha * d
             y = x + dx.reshape(-1, 3)
             rho = unwrapped_angles(model, y, reference)
-            if np.abs(rho - reference).max(initial=0.0) <= 0.5 * np.pi and _limits(model, rho) <= allowed:
+            if (
+                np.abs(rho - reference).max(initial=0.0) <= 0.5 * np.pi
+                and bool(np.all(np.abs(rho) <= turn))
+                and _limits(model, rho) <= allowed
+            ):
                 ey = energy(model, y, load, reference)
                 if ey <= e + 1e-4 * alpha * slope:
                     accepted = True
@@ -352,13 +374,24 @@ def solve_steps(
             reference = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
         elif len(history) >= 2 and min(abs(a[0] - b[0]) for a, b in zip(history, history[1:])) > 1e-9:
             # predictor: extrapolate the path (Lagrange, in percent) from the last states
-            x = _extrapolate(history, goal)
-            reference = unwrapped_angles(model, x, reference)
+            guess = _extrapolate(history, goal)
+            turned = unwrapped_angles(model, guess, reference)
+            if np.all(np.abs(turned - reference) <= PREDICTOR_TURN) and np.all(
+                np.abs(turned) <= np.maximum(np.abs(reference), np.pi)
+            ):
+                x, reference = guess, turned
+            # else: the path bends too sharply to extrapolate; start from the last state
         exact = bool(np.any(np.isclose(p, marks, rtol=0, atol=1e-12)))
-        x, reference, lam, reached, iterations, energies = _load_for_percent(
+        x, reference, lam, reached, iterations, energies, passed = _load_for_percent(
             model, x, reference, goal, _predicted_load(loads_seen, goal, ratio), creases, settings, scale,
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
+        if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD and passed is not None:
+            raise InputError(
+                f"the compliant model cannot stop at {p:.4g}%: under a load of {100 * lam:.4g}% of the targets "
+                f"the fold snaps through, the crease furthest along jumps from {100 * reached:.4g}% to "
+                f"{100 * passed:.4g}% (a bistable pattern); ask for a percent outside that jump"
+            )
         if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD:
             raise InputError(
                 f"the compliant model's load search stopped at {100 * reached:.4g}% of the {p:.4g}% asked "
@@ -419,32 +452,49 @@ def _extrapolate(points: list[tuple[float, NDArray]], p: float) -> NDArray[np.fl
 def _load_for_percent(
     model: BarHinge, x: NDArray, reference: NDArray, goal: float, lam: float,
     creases: NDArray, settings: Newton, scale: float, tolerance: float = 1e-10, factor: Factor | None = None,
-) -> tuple[NDArray, NDArray, float, float, int, list[list[float]]]:
+) -> tuple[NDArray, NDArray, float, float, int, list[list[float]], float | None]:
     """The equilibrium whose crease furthest along sits at ``goal`` (a fraction of its target).
 
     Secant iteration on the load fraction ``lam`` (every crease springs toward ``lam``
     times its target), from the guess ``lam``; each evaluation is a Newton solve warm
     started from the last. Returns x, angles, the load, the fraction reached,
-    Newton iterations and the energies of each solve. The load is capped at
+    Newton iterations, the energies of each solve, and where the fold went at the
+    smallest load found to pass the goal when the goal is not met (None when none passed
+    it: a jump over the goal, a snap-through, between the two loads). The load is capped at
     ``MAX_LOAD``; a goal beyond reach stops there, with the fraction it reached.
+
+    The search keeps the goal bracketed between a load that falls short and one that
+    passes it (bisecting when the secant leaves the bracket); every trial starts from
+    the state of the largest load that fell short, and only converged solves move the
+    bracket, so a snap-through past the goal is found as a bracket that closes.
     """
     target = model.hinge_target
     iterations, energies = 0, []
     history: list[tuple[float, float]] = []
+    low, high = 0.0, np.inf  # loads known to fall short of the goal / to pass it
+    passed = None
+    below = start = (x, reference)  # a trial starts from the state of the largest load that fell short
     for update in range(MAX_LOAD_UPDATES):
         lam = float(np.clip(lam, 1e-6, MAX_LOAD))
         rest = np.clip(target * lam, -np.pi, np.pi)
-        x, reference, it, es, _ = _newton(
-            model, x, Load(rest), reference, settings, scale, factor, update > 0,
+        x, reference, it, es, converged = _newton(
+            model, start[0], Load(rest, settings.guard), start[1], settings, scale, factor, update > 0,
             STEP_DECREMENT_TOLERANCE if tolerance >= 1.0 else DECREMENT_TOLERANCE,
         )
         iterations += it
         energies.append(es)
         reached = float((reference[creases] / target[creases]).max())
-        history.append((lam, reached))
         miss = goal - reached
         if abs(miss) <= tolerance or (lam >= MAX_LOAD and miss > 0) or tolerance >= 1.0:
             break
+        if not converged:
+            start = (x, reference)  # go on at the same load from where the solve stopped
+            continue
+        history.append((lam, reached))
+        if miss > 0 and lam > low:
+            low, below = lam, (x, reference)
+        elif miss < 0 and lam < high:
+            high, passed = lam, reached
         if len(history) >= 2 and history[-1][0] != history[-2][0]:
             (l0, r0), (l1, r1) = history[-2], history[-1]
             slope = (r1 - r0) / (l1 - l0)
@@ -452,5 +502,31 @@ def _load_for_percent(
             slope = 1.0
         if not slope > 1e-3:
             slope = 1.0
-        lam = lam + miss / slope
-    return x, reference, lam, reached, iterations, energies
+        step = lam + miss / slope
+        if not low < step < high:
+            # the secant leaves the bracket (a path that turns back in load): bisect it
+            step = 0.5 * (low + high) if np.isfinite(high) else max(2.0 * lam, lam + 0.1)
+        if np.isfinite(high) and high - low <= 1e-6 * high:
+            break  # the crease furthest along jumps over the goal between these loads
+        lam, start = step, below
+    if abs(goal - reached) <= tolerance or not np.isfinite(high) or tolerance >= 1.0:
+        return x, reference, lam, reached, iterations, energies, None
+    # a snap-through past the goal: hold the creases at the goal (a cap) under the load that
+    # snaps, the cap's rest corrected until the crease furthest along sits on the goal
+    held = min(HOLD_LOAD * high, MAX_LOAD)
+    cap, rest = goal, np.clip(target * held, -np.pi, np.pi)
+    x, reference = below
+    for _ in range(HOLD_UPDATES):
+        x, reference, it, es, converged = _newton(
+            model, x, Load(rest, settings.guard, cap), reference, settings, scale, factor, False,
+        )
+        iterations += it
+        energies.append(es)
+        reached = float((reference[creases] / target[creases]).max())
+        if abs(goal - reached) <= tolerance and converged:
+            return x, reference, held, reached, iterations, energies, None
+        if converged:
+            cap -= reached - goal
+    x, reference = below  # report the state before the jump
+    reached = float((reference[creases] / target[creases]).max())
+    return x, reference, low, reached, iterations, energies, passed
