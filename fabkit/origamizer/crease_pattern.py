@@ -190,6 +190,8 @@ def _delaunay_convex(pts: NDArray) -> list[tuple[int, int, int]]:
 
 def _circumcenter(a: NDArray, b: NDArray, c: NDArray) -> NDArray:
     d = 2 * (a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]))
+    if abs(d) <= 1e-300 or not np.isfinite(d):
+        return np.array([np.nan, np.nan])  # collinear corners: no circumcentre
     ux = ((a @ a) * (b[1] - c[1]) + (b @ b) * (c[1] - a[1]) + (c @ c) * (a[1] - b[1])) / d
     uy = ((a @ a) * (c[0] - b[0]) + (b @ b) * (a[0] - c[0]) + (c @ c) * (b[0] - a[0])) / d
     return np.array([ux, uy])
@@ -237,7 +239,7 @@ def vertex_molecule(corners: NDArray, mids: NDArray, tol: float) -> tuple[list, 
     if not valid:
         tris = _delaunay_convex(c)
         centers = [_circumcenter(c[a], c[b], c[d]) for a, b, d in tris]
-        valid = all(_inside_convex(q, c, tol) for q in centers)
+        valid = all(np.isfinite(q).all() and _inside_convex(q, c, tol) for q in centers)
         pieces = []
     if valid and not pieces:
         owner: dict[tuple[int, int], int] = {}
