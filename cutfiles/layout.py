@@ -423,26 +423,70 @@ def layout_parts(
     if options.reference_square:
         items.append(reference_item())
         order = [len(items) - 1] + order
-    placements, count = nest(
-        [it.footprint for it in items], sheet, spacing=spacing, margin=margin, rotations=rotations,
-        names=[it.id for it in items], order=order,
-    )
+    want_hinge = material.laminated and crease_pattern is not None
+    hinge_args = (crease_pattern, parts, registration, material, hinge_margin, options.hole_diameter)
+    from cutfiles import parallel
+
+    # a second process draws the hinge layer while this one nests, then half of the parts' marks
+    with parallel.worker((items, options, hinge_args), enabled=len(items) >= PARALLEL_PARTS) as submit:
+        hinge_job = submit(_hinge_in_worker) if submit and want_hinge else None
+        placements, count = nest(
+            [it.footprint for it in items], sheet, spacing=spacing, margin=margin, rotations=rotations,
+            names=[it.id for it in items], order=order,
+        )
+        angles = [pl.angle for pl in placements]
+        half = len(items) // 2
+        marks_job = submit(_marks_in_worker, half, len(items), angles) if submit else None
+        marks = _marks(items, options, 0, half if marks_job else len(items), angles)
+        if marks_job is not None:
+            marks += marks_job.result()
+        hinge = hinge_job.result() if hinge_job is not None else None
+    for _, more in marks:
+        notes += more
     items = [
-        Item(it.id, it.paths + part_marks(it, options, pl.angle, notes), it.footprint, it.area, it.part, it.registration)
-        if it.part is not None else it
-        for it, pl in zip(items, placements)
+        Item(it.id, it.paths + paths, it.footprint, it.area, it.part, it.registration) if it.part is not None else it
+        for it, (paths, _) in zip(items, marks)
     ]
     sheets = _sheets(items, placements, count, sheet, material, kerf, "parts")
-    hinge = None
-    if material.laminated and crease_pattern is not None:
-        hinge = hinge_layer(crease_pattern, parts, registration, material, margin=hinge_margin,
-                            hole_diameter=options.hole_diameter)
-    elif material.laminated:
+    if want_hinge and hinge is None:
+        hinge = _hinge(*hinge_args)
+    elif material.laminated and crease_pattern is None:
         notes.append("no crease pattern given: no hinge layer")
     return CutLayout(
         material, "parts", tuple(map(float, sheet)), kerf, spacing, margin, tuple(items), tuple(placements),
         sheets, hinge, crease_pattern, tuple(notes),
     )
+
+
+PARALLEL_PARTS = 200
+"""Jobs with this many items draw their hinge layer and half their marks in a second process."""
+
+
+def _marks(items: Sequence[Item], options: MarkOptions, start: int, stop: int,
+           angles: Sequence[float]) -> list[tuple[tuple[Path, ...], list[str]]]:
+    """(mark paths, notes) of items ``start:stop``, item k placed at ``angles[k]`` degrees."""
+    out = []
+    for k in range(start, stop):
+        notes: list[str] = []
+        out.append((part_marks(items[k], options, angles[k], notes) if items[k].part is not None else (), notes))
+    return out
+
+
+def _marks_in_worker(start: int, stop: int, angles: Sequence[float]):
+    from cutfiles import parallel
+
+    items, options, _ = parallel.state()
+    return _marks(items, options, start, stop, angles)
+
+
+def _hinge(cp, parts, registration, material, margin, hole_diameter) -> Sheet:
+    return hinge_layer(cp, parts, registration, material, margin=margin, hole_diameter=hole_diameter)
+
+
+def _hinge_in_worker() -> Sheet:
+    from cutfiles import parallel
+
+    return _hinge(*parallel.state()[2])
 
 
 def _sheets(

@@ -495,15 +495,12 @@ def _write_bytes(path: PathLike, data: bytes) -> FilePath:
 PARALLEL_PATHS = 5000
 """Layouts with this many paths draw their pictures in a second process (a 1,000-part job has 45,000)."""
 
-_PREVIEW_JOB: tuple | None = None
-"""(layout, colors, dpi) of the previews being drawn; a forked worker inherits it."""
-
-
 def _draw(task: tuple[str, int]):
     """In the worker: the PNG bytes of one sheet, or the assembly map's (PNG, PDF) bytes."""
+    from cutfiles import parallel
     from cutfiles.preview import assembly_map, sheet_png
 
-    layout, colors, dpi = _PREVIEW_JOB
+    layout, colors, dpi = parallel.state()
     kind, k = task
     if kind == "png":
         sheets = layout.sheets + ((layout.hinge_layer,) if layout.hinge_layer else ())
@@ -514,18 +511,7 @@ def _draw(task: tuple[str, int]):
 @contextlib.contextmanager
 def _preview_worker(layout: CutLayout, colors, dpi: int, tasks: list) -> Iterator[dict]:
     """Futures of ``tasks`` drawn by one forked process, by task; {} when there is nothing to gain or no fork."""
-    import multiprocessing
+    from cutfiles import parallel
 
-    global _PREVIEW_JOB
-    if not tasks or (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        yield {}
-        return
-    from concurrent.futures import ProcessPoolExecutor
-
-    _PREVIEW_JOB = (layout, colors, dpi)
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
-    try:
-        yield {task: pool.submit(_draw, task) for task in tasks}
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-        _PREVIEW_JOB = None
+    with parallel.worker((layout, colors, dpi), enabled=bool(tasks)) as submit:
+        yield {task: submit(_draw, task) for task in tasks} if submit else {}
