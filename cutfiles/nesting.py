@@ -8,6 +8,15 @@ panels of a column stack without waste) and the two orientations that lay
 its minimum-area rectangle along x and along y (duplicates by shape removed:
 a rectangle has two in all).
 
+Repeated parts. Footprints congruent by a rotation and a translation (a
+Miura-ori's 1,000 plies are a handful of shapes) are packed as lattices
+(:mod:`cutfiles.lattice`): each class of at least ``LATTICE_MIN`` members, the
+largest classes first, fills sheets with the lattice of units (the part, or
+the part and its half-turned copy) that holds the most per sheet; on a sheet
+already partly used, the lattice and shift that leave the most units clear of
+what is there (checked exactly). The rest are placed one by one as below,
+into what the lattices leave.
+
 Exactness. For a footprint ``B`` at one rotation, the positions ``t`` of its
 frame origin that keep it inside the usable rectangle form the inner-fit
 rectangle (IFR); those that keep it off a placed polygon ``A`` lie outside the
