@@ -7,8 +7,6 @@ angle sums of the vertex rings, Gauss-Bonnet on the boundary, shapely's union ar
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -224,7 +222,7 @@ def test_non_convex_face_split():
     assert res.layout.theta_residual < TOL and res.layout.w_residual < TOL
 
 
-@pytest.mark.parametrize("name", ["qbert", "cube_corner", "dome"])
+@pytest.mark.parametrize("name", ["qbert", "cube_corner", "mask"])
 def test_folded_form(models, name):
     res = models[name]
     state, rep = fold(res.surface, res.layout, res.sheet)
@@ -244,20 +242,27 @@ def test_stl_input_via_trimesh(tmp_path):
     assert back.area() == pytest.approx(s.area(), rel=1e-6)
 
 
-def test_cli(tmp_path):
+def _cli(argv, capsys):
+    from fabkit.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    out = capsys.readouterr()
+    return exit_.value.code, out.out, out.err
+
+
+def test_cli(tmp_path, capsys):
     out, folded, png = tmp_path / "q.fold", tmp_path / "qf.fold", tmp_path / "q.png"
-    cmd = [sys.executable, "-m", "fabkit", "origamize", str(MESHES / "qbert.obj"), "-o", str(out),
-           "--folded", str(folded), "--png", str(png)]
-    run = subprocess.run(cmd, capture_output=True, text=True)
-    assert run.returncode == 0, run.stderr
-    assert "Kawasaki ok and Maekawa ok" in run.stdout
+    code, stdout, stderr = _cli(["origamize", str(MESHES / "qbert.obj"), "-o", str(out),
+                                 "--folded", str(folded), "--png", str(png)], capsys)
+    assert code == 0, stderr
+    assert "Kawasaki ok and Maekawa ok" in stdout
     data = json.loads(out.read_text())
     assert "creasePattern" in data["frame_classes"]
     fdata = json.loads(folded.read_text())
     assert "foldedForm" in fdata["frame_classes"]
     assert png.exists() and (tmp_path / "q-folded.png").exists()
-    bad = subprocess.run([sys.executable, "-m", "fabkit", "origamize", str(MESHES / "cube.obj"), "-o",
-                          str(tmp_path / "c.fold")], capture_output=True, text=True)
-    assert bad.returncode == 2
-    assert len(bad.stderr.strip().splitlines()) == 1 and "--cut auto" in bad.stderr
+    code, stdout, stderr = _cli(["origamize", str(MESHES / "cube.obj"), "-o", str(tmp_path / "c.fold")], capsys)
+    assert code == 2
+    assert len(stderr.strip().splitlines()) == 1 and "--cut auto" in stderr
     assert not (tmp_path / "c.fold").exists()
