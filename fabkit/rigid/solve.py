@@ -27,6 +27,7 @@ refactorisation costs at 40 x 40 and as much at 150 x 150.
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -145,7 +146,7 @@ class GramSolver:
         size = n if self.normal else m
         J = self.J if self.J.has_canonical_format else self.J.copy()
         J.sum_duplicates()
-        trace = float(np.dot(J.data, J.data))  # the Gram matrix's trace
+        trace = _dot(J.data, J.data)  # the Gram matrix's trace
         self.eps = EPS_RELATIVE * max(trace / size if size else 1.0, 1e-300)
         self._lu = None
         self.exact = True
@@ -192,15 +193,15 @@ class GramSolver:
             if column is None:
                 return y
             z = self._solved_column(column)
-            return y - z * ((column @ y) / (1.0 + column @ z))
+            return y - z * (_dot(column, y) / (1.0 + _dot(column, z)))
         if column is None:
             apply = self._gram
             precond = self._precond
         else:
             zc = self._solved_column(column)
-            sc = 1.0 + column @ zc
-            apply = lambda y: self._gram(y) + column * (column @ y)  # noqa: E731
-            precond = lambda r: (lambda q: q - zc * ((column @ q) / sc))(self._precond(r))  # noqa: E731
+            sc = 1.0 + _dot(column, zc)
+            apply = lambda y: self._gram(y) + column * _dot(column, y)  # noqa: E731
+            precond = lambda r: (lambda q: q - zc * (_dot(column, q) / sc))(self._precond(r))  # noqa: E731
         return self._pcg(apply, precond, b, self.inner_tol if rtol is None else max(rtol, self.inner_tol))
 
     def _solved_column(self, column: NDArray) -> NDArray:
@@ -212,25 +213,25 @@ class GramSolver:
         return z
 
     def _pcg(self, apply, precond, b: NDArray, rtol: float) -> NDArray:
-        norm_b = float(np.linalg.norm(b))
+        norm_b = math.sqrt(_dot(b, b))
         y = np.zeros_like(b)
         if norm_b == 0.0:
             return y
         r = b.copy()
         z = precond(r)
         d = z.copy()
-        rz = r @ z
+        rz = _dot(r, z)
         it = 0
         for it in range(1, self.max_inner + 1):
-            if np.linalg.norm(r) <= rtol * norm_b:
+            if math.sqrt(_dot(r, r)) <= rtol * norm_b:
                 it -= 1
                 break
             q = apply(d)
-            alpha = rz / (d @ q)
+            alpha = rz / _dot(d, q)
             y += alpha * d
             r -= alpha * q
             z = precond(r)
-            rz_new = r @ z
+            rz_new = _dot(r, z)
             d = z + (rz_new / rz) * d
             rz = rz_new
         self.iterations = it
@@ -260,8 +261,8 @@ class GramSolver:
         je = np.asarray(self.J[:, [c]].todense()).ravel()
         lam = self._solve(r)
         y = self._solve(je)
-        s = 1.0 + self.eps - je @ y
-        mu = (g - je @ lam) / s
+        s = 1.0 + self.eps - _dot(je, y)
+        mu = (g - _dot(je, lam)) / s
         out = self.JT @ (lam - y * mu)
         out[c] += mu
         return out
@@ -288,6 +289,12 @@ class GramSolver:
         if self.normal:
             return self.J @ self._solve(v)
         return self._solve(self.J @ v)
+
+
+def _dot(a: NDArray, b: NDArray) -> float:
+    """``a . b`` of two vectors, by numpy's own loop: BLAS ``ddot`` goes multi-threaded on long
+    vectors, and its threads spinning after each call doubled a 40 x 40 fold's CPU time."""
+    return float(np.einsum("i,i->", a, b))
 
 
 def _unit(n: int, i: int) -> NDArray[np.float64]:
