@@ -21,9 +21,11 @@ not touch:
   triangular solves and a dense solve of the nodes' size, no factorization.
 
 Each state is the direct least-squares solution, the same as a cold
-:meth:`~fabkit.softfold.pipeline.SoftFolder.fold` with the same parameters
-(to rounding, about 1e-12 of the sheet's size); ``tests/fabkit/test_softfold_session.py``
-checks that. Typical use::
+:meth:`~fabkit.softfold.pipeline.SoftFolder.fold` with the same parameters and
+the direct frame solve (``"auto"``'s choice below 10,000 nodes) to rounding,
+about 1e-12 of the sheet's size; ``tests/fabkit/test_softfold_session.py``
+checks that. Above some 20,000 vertices a refactorization takes a large share
+of a second; slider moves on one hint (the Woodbury update) stay fast. Typical use::
 
     session = SoftFoldSession(fold_map)
     state = session.set_magnitude(2, math.radians(75))   # fold 2 only

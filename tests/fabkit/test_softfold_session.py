@@ -116,3 +116,19 @@ def test_superlu_fallback_without_qdldl(crossing, monkeypatch):
     state = session.set_magnitude(0, 0.9)
     mags = [0.9] + [f.magnitude for f in crossing.folds[1:]]
     assert np.abs(state.vertex_positions - cold(crossing, mags, [f.sharpness for f in crossing.folds])).max() < TOL
+
+
+def test_stitched_tube_follows_its_sliders():
+    # a strip whose ends are stitched: the stitched vertices share one position unknown
+    from fabkit.softfold import Stitch
+
+    strip = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]])
+    folds = tuple(FoldHint([[x, 0], [x, 1]], math.radians(90), 0.7) for x in (1.0, 2.0, 3.0))
+    fm = FoldMap(strip, folds=folds, resolution=0.15, max_width=0.4,
+                 stitches=(Stitch([[0, 0], [0, 1]], [[4, 0], [4, 1]]),))
+    session = SoftFoldSession(fm)
+    state = session.set_magnitude(1, math.radians(80))
+    mags = [math.radians(90), math.radians(80), math.radians(90)]
+    assert np.abs(state.vertex_positions - cold(fm, mags, [0.7] * 3)).max() < TOL
+    pairs = session.folder.mesh.stitch_pairs
+    assert np.abs(state.vertex_positions[pairs[:, 0]] - state.vertex_positions[pairs[:, 1]]).max() < 1e-9
