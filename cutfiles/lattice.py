@@ -39,7 +39,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from cutfiles.geometry import SNAP_GRID, convex_pieces, ring, rotation, shape_key, signed_area
+from cutfiles.geometry import SNAP_GRID, ring, rotation, shape_key, signed_area
 
 CONGRUENCE_TOL = 0.01
 """Largest vertex deviation (mm) between two outlines taken as one shape (a twentieth of a laser's kerf)."""
@@ -292,7 +292,7 @@ def _orientations(unit: Unit) -> list[float]:
     return out
 
 
-def _row_vector(unit: Unit, rings: NDArray) -> tuple[NDArray, NDArray] | None:
+def _row_vector(rings: NDArray) -> tuple[NDArray, NDArray] | None:
     """Lattice vectors ``(v1, v2)`` of a unit with self no-fit rings ``rings``, or None."""
     length = first_contact_x(rings)
     if not length > 0:
@@ -383,7 +383,7 @@ def unit_lattices(pieces: Sequence[NDArray], usable: NDArray) -> list[Lattice]:
         for turn in _orientations(base):
             unit = base.turned(turn)
             rings = nfp_rings(unit.pieces, unit.pieces)
-            vectors = _row_vector(unit, rings)
+            vectors = _row_vector(rings)
             if vectors is None:
                 continue
             v1, v2 = vectors

@@ -55,10 +55,11 @@ def _filled(rings: list[np.ndarray], color: str):
 
 def render_sheet(sheet: Sheet, path: PathLike, colors: Mapping[str, int] | None = None, *, dpi: int = 150) -> FilePath:
     """A PNG preview of one sheet, written atomically."""
-    return _write(path, sheet_png(sheet, colors, dpi=dpi))
+    return write_bytes(path, sheet_png(sheet, colors, dpi=dpi))
 
 
-def _write(path: PathLike, data: bytes) -> FilePath:
+def write_bytes(path: PathLike, data: bytes) -> FilePath:
+    """``data`` as the file ``path``, written atomically."""
     with atomic_open(path, "wb") as f:
         f.write(data)
     return FilePath(path)
@@ -122,7 +123,7 @@ def sheet_png(sheet: Sheet, colors: Mapping[str, int] | None = None, *, dpi: int
 def render_assembly_map(layout: CutLayout, png: PathLike, pdf: PathLike | None = None) -> list[FilePath]:
     """The crease pattern with part ids at panel centres (PNG, and PDF when asked)."""
     png_bytes, pdf_bytes = assembly_map(layout, pdf=pdf is not None)
-    return [_write(png, png_bytes)] + ([_write(pdf, pdf_bytes)] if pdf is not None else [])
+    return [write_bytes(png, png_bytes)] + ([write_bytes(pdf, pdf_bytes)] if pdf is not None else [])
 
 
 def assembly_map(layout: CutLayout, *, pdf: bool = True) -> tuple[bytes, bytes | None]:

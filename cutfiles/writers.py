@@ -473,23 +473,18 @@ def write_cut_files(
             if svg:
                 written.append(write_svg(sheet, names[f"{sheet.name}.svg"], colors))
             if png and ("png", k) in pictures:
-                written.append(_write_bytes(names[f"{sheet.name}.png"], pictures[("png", k)].result()))
+                written.append(preview.write_bytes(names[f"{sheet.name}.png"], pictures[("png", k)].result()))
             elif png:
                 written.append(preview.render_sheet(sheet, names[f"{sheet.name}.png"], colors, dpi=dpi))
         if csv_file:
             written.append(write_bom(layout, names["parts.csv"]))
         if want_map and ("map", 0) in pictures:
             png_bytes, pdf_bytes = pictures[("map", 0)].result()
-            written += [_write_bytes(names["assembly.png"], png_bytes), _write_bytes(names["assembly.pdf"], pdf_bytes)]
+            written += [preview.write_bytes(names["assembly.png"], png_bytes),
+                        preview.write_bytes(names["assembly.pdf"], pdf_bytes)]
         elif want_map:
             written += preview.render_assembly_map(layout, names["assembly.png"], names["assembly.pdf"])
     return written
-
-
-def _write_bytes(path: PathLike, data: bytes) -> FilePath:
-    with atomic_open(path, "wb") as f:
-        f.write(data)
-    return FilePath(path)
 
 
 PARALLEL_PATHS = 5000
