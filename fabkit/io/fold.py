@@ -768,6 +768,11 @@ def _dumps_fixed(value: Fixed, inner: str) -> str:
     return "[\n" + inner + "  " + body + "\n" + inner + "]"
 
 
+class _Rows(list):
+    """Rows of numbers from a numeric array (a plain list to everyone else): :func:`dumps`
+    lays them out one per line without checking every element's type."""
+
+
 def _clean(value: Any) -> Any:
     """JSON-ready: numpy to lists (in C, no per-element Python), -0.0 to 0.0."""
     if isinstance(value, Fixed):
@@ -775,6 +780,8 @@ def _clean(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "f":
             value = value + 0.0  # -0.0 + 0.0 == +0.0
+        if value.ndim == 2 and value.dtype.kind in "fiu":
+            return _Rows(value.tolist())
         return value.tolist()
     if isinstance(value, (list, tuple)):
         if value and all(type(v) is int for v in value[:64]) and all(type(v) is int for v in value):
@@ -954,7 +961,9 @@ def _dumps_object(data: Mapping[str, Any], pad: str) -> str:
         elif isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
             text = "[\n" + ",\n".join(inner + "  " + _dumps_object(v, inner + "  ").lstrip() for v in value)
             text += "\n" + inner + "]"
-        elif isinstance(value, list) and value and isinstance(value[0], list) and _numeric_rows(value):
+        elif isinstance(value, list) and value and isinstance(value[0], list) and (
+            isinstance(value, _Rows) or _numeric_rows(value)
+        ):
             rows = json.dumps(value, allow_nan=False)[1:-1].replace("], [", "],\n" + inner + "  [")
             text = "[\n" + inner + "  " + rows + "\n" + inner + "]"
         else:
