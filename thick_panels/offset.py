@@ -269,6 +269,68 @@ def weighted_offset(polygon: ArrayLike, speeds: ArrayLike, depth: float) -> Wave
     return Wavefront(lines, tuple(layers), float(depth), float(collapse))
 
 
+def weighted_offsets(
+    polygons: list[NDArray[np.float64]], speeds: list[NDArray[np.float64]], depth: float
+) -> list[Wavefront | None]:
+    """:func:`weighted_offset` of many polygons at once where it is one layer, None elsewhere.
+
+    Polygons of the same vertex count are taken together, vectorised: those
+    that are strictly convex (no collinear or reflex corner) and lose no edge
+    before ``depth`` have the wavefront :func:`weighted_offset` would give
+    (the same lines, to the bit, and one layer from 0 to ``depth``); every
+    other polygon (events, bad input) gets None, for :func:`weighted_offset`
+    to handle (and to refuse with its message).
+    """
+    out: list[Wavefront | None] = [None] * len(polygons)
+    if not np.isfinite(depth) or depth <= 0:
+        return out
+    by_size: dict[int, list[int]] = {}
+    for i, p in enumerate(polygons):
+        if p.ndim == 2 and p.shape[1] == 2 and len(p) >= 3 and np.shape(speeds[i]) == (len(p),):
+            by_size.setdefault(len(p), []).append(i)
+    for n, members in by_size.items():
+        P = np.stack([np.asarray(polygons[i], dtype=np.float64) for i in members])  # (K, n, 2)
+        k = np.stack([np.asarray(speeds[i], dtype=np.float64) for i in members])  # (K, n)
+        d = np.concatenate((P[:, 1:], P[:, :1]), axis=1) - P
+        length = np.sqrt(np.einsum("kij,kij->ki", d, d))
+        scale = np.ptp(P, axis=1).max(axis=1)
+        x, y = P[..., 0], P[..., 1]
+        xn, yn = np.concatenate((x[:, 1:], x[:, :1]), axis=1), np.concatenate((y[:, 1:], y[:, :1]), axis=1)
+        area = 0.5 * ((x * yn).sum(axis=1) - (xn * y).sum(axis=1))
+        ok = np.isfinite(k).all(axis=1) & (k >= 0).all(axis=1) & (length > 1e-12 * scale[:, None]).all(axis=1)
+        ok &= area > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = d / length[..., None]
+        u_prev = np.concatenate((u[:, -1:], u[:, :-1]), axis=1)
+        turn = u_prev[..., 0] * u[..., 1] - u_prev[..., 1] * u[..., 0]
+        ok &= (turn >= COLLINEAR_TOLERANCE).all(axis=1)  # strictly convex: no merge, no split event
+        normal = np.stack([-u[..., 1], u[..., 0]], axis=-1)  # (K, n, 2)
+        offset = (normal * P).sum(axis=2)
+        # edge events: lengths along the edges at depth 0 and their rates (as _next_event)
+        na, nb = np.concatenate((normal[:, -1:], normal[:, :-1]), axis=1), normal
+        ca, cb = np.concatenate((offset[:, -1:], offset[:, :-1]), axis=1), offset
+        sa, sb = np.concatenate((k[:, -1:], k[:, :-1]), axis=1), k
+        with np.errstate(divide="ignore", invalid="ignore"):
+            det = na[..., 0] * nb[..., 1] - na[..., 1] * nb[..., 0]
+            vx = np.stack([(ca * nb[..., 1] - cb * na[..., 1]) / det, (na[..., 0] * cb - nb[..., 0] * ca) / det], -1)
+            vel = np.stack([(sa * nb[..., 1] - sb * na[..., 1]) / det, (na[..., 0] * sb - nb[..., 0] * sa) / det], -1)
+            along = np.stack([normal[..., 1], -normal[..., 0]], axis=-1)
+            nxt = lambda a: np.concatenate((a[:, 1:], a[:, :1]), axis=1)  # noqa: E731
+            edge_length = ((nxt(vx) - vx) * along).sum(axis=2)
+            rate = ((nxt(vel) - vel) * along).sum(axis=2)
+            when = np.where(rate < 0, np.maximum(edge_length, 0.0) / -rate, np.inf)
+        eps = 1e-10 * scale
+        ok &= (edge_length > eps[:, None]).all(axis=1)
+        ok &= (when > depth * (1.0 + 1e-9) + eps[:, None]).all(axis=1) & np.isfinite(det).all(axis=1)
+        cycle = np.arange(n, dtype=np.int64)
+        cycle.setflags(write=False)
+        sources = cycle
+        for row in np.flatnonzero(ok).tolist():
+            lines = Lines(normal[row], offset[row], k[row].copy(), sources)
+            out[members[row]] = Wavefront(lines, (Layer(0.0, float(depth), (cycle,)),), float(depth), float(np.inf))
+    return out
+
+
 def _next_event(lines: Lines, cycle: NDArray[np.int64], t: float, eps: float):
     """Earliest event of one wavefront polygon at or after ``t``: (time, kind, where) or None.
 

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from fabkit.errors import InfeasibleThickness, InputError
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern, FoldedState, Motion
-from thick_panels.offset import Wavefront, polygon_area, weighted_offset
+from thick_panels.offset import Wavefront, polygon_area, weighted_offset, weighted_offsets
 from thick_panels.panels import PanelOutline, extract_panels, panel_transforms
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -333,13 +333,17 @@ def build_panels(
     speeds = trim_speeds(ranges)
     near, far = hinge / 2.0, hinge / 2.0 + thickness
     sides = (Side.TOP,) if style is Style.TAPERED else (Side.TOP, Side.BOTTOM)
+    columns = [0 if side is Side.TOP else 1 for side in sides]
+    # one-layer wavefronts (convex panels without events) of every ply at once; the rest one by one
+    fast = weighted_offsets([p.polygon for p in panels for _ in columns],
+                            [speeds[p.edges, c] for p in panels for c in columns], far)
     plies = []
-    for panel in panels:
-        for side in sides:
-            column = 0 if side is Side.TOP else 1
+    for n, panel in enumerate(panels):
+        for m, side in enumerate(sides):
+            column = columns[m]
             k = speeds[panel.edges, column]
             _check_flat_folds(cp, panel, ranges[panel.edges, column], side)
-            wave = weighted_offset(panel.polygon, k, far)
+            wave = fast[n * len(sides) + m] or weighted_offset(panel.polygon, k, far)
             ply = Ply(panel.index, side, panel.polygon, k, (near, far), wave, style is Style.TWO_PLY)
             _check_feasible(ply, panel, ranges[panel.edges, column], thickness, hinge)
             plies.append(ply)

@@ -215,3 +215,40 @@ def test_unweighted_offset_lies_inside_the_euclidean_erosion(case, depth):
         offset = Polygon(p)
         assert sheet.contains(shapely.Point(p[0]))
         assert shapely.distance(offset.exterior, sheet.exterior) >= depth * (1 - 1e-9)
+
+
+def test_batch_offsets_are_the_one_layer_wavefronts_bit_for_bit():
+    from thick_panels.offset import weighted_offsets
+
+    rng = np.random.default_rng(7)
+    polygons, speeds = [], []
+    for _ in range(200):
+        m = int(rng.integers(3, 8))
+        angles = np.sort(rng.uniform(0, 2 * np.pi, m))
+        radii = np.full(m, 10.0) if rng.random() < 0.5 else rng.uniform(4, 20, m)  # convex or star-shaped
+        polygons.append(np.c_[radii * np.cos(angles), radii * np.sin(angles)])
+        speeds.append(rng.uniform(0, 1, m))
+    polygons += [np.array([[0, 0], [1, 0], [2, 0], [2, 1], [0, 1.0]]), np.array([[0, 0], [0, 1], [1, 0.0]])]
+    speeds += [np.ones(5), np.ones(3)]  # collinear corner (merged lines), clockwise (refused): not batched
+    for depth in (0.5, 2.0):
+        batch = weighted_offsets(polygons, speeds, depth)
+        assert batch[-1] is None and batch[-2] is None
+        taken = [i for i, w in enumerate(batch) if w is not None]
+        assert len(taken) > 20
+        for i in taken:
+            one, fast = weighted_offset(polygons[i], speeds[i], depth), batch[i]
+            assert len(one.layers) == 1 and one.collapse == fast.collapse == np.inf
+            for a, b in zip((one.lines.normals, one.lines.offsets, one.lines.speeds, one.lines.sources),
+                            (fast.lines.normals, fast.lines.offsets, fast.lines.speeds, fast.lines.sources)):
+                assert np.array_equal(a, b)
+            assert (one.layers[0].start, one.layers[0].stop) == (fast.layers[0].start, fast.layers[0].stop)
+            assert np.array_equal(one.polygons(0.6 * depth)[0], fast.polygons(0.6 * depth)[0])
+        for i in set(range(len(polygons) - 2)) - set(taken):  # left out: an event before depth, or not convex
+            try:
+                one = weighted_offset(polygons[i], speeds[i], depth)
+            except Exception:
+                continue
+            e = np.roll(polygons[i], -1, 0) - polygons[i]
+            f = np.roll(e, -1, 0)
+            convex = np.all(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0] > 0)
+            assert len(one.layers) > 1 or not convex or one.collapse <= depth
