@@ -352,6 +352,9 @@ def _make_plan(lk: Linkage) -> _Plan:
     unique_rows, unique_cols = all_rows[perm][first], all_cols[perm][first]
     indptr = np.zeros(lk.num_constraints + 1, dtype=np.int64)
     np.cumsum(np.bincount(unique_rows, minlength=lk.num_constraints), out=indptr[1:])
+    if max(int(indptr[-1]), lk.num_variables) < np.iinfo(np.int32).max:
+        # scipy keeps int32 indices as they are; int64 ones it scans at every construction
+        indptr, unique_cols = indptr.astype(np.int32), unique_cols.astype(np.int32)
     return _Plan(
         positions, bounds, lk.crossing_variables[flat], axes, np.ascontiguousarray(axes.T), closing_identity,
         inverse, source, groups, unique_cols, indptr,

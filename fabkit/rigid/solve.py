@@ -100,7 +100,7 @@ class _Cholmod:
         return self._factor.solve_A(b)
 
 
-def factorise_gram(jacobian: sp.csr_matrix, normal: bool, eps: float):
+def factorise_gram(jacobian: sp.csr_matrix, normal: bool, eps: float, transposed: sp.spmatrix | None = None):
     """A factorisation (an object with ``solve(b)``) of ``J^T J + eps I`` (``normal``) or
     ``J J^T + eps I``, by :func:`backend`.
 
@@ -109,9 +109,12 @@ def factorise_gram(jacobian: sp.csr_matrix, normal: bool, eps: float):
     CHOLMOD refuses the matrix) factors the Gram matrix that scipy forms.
     """
     if backend() == "cholmod":
-        a = jacobian.T if normal else jacobian.tocsc()  # the transpose of a CSR is a CSC view
+        if normal:  # the transpose of a CSR is a CSC view (given, or made here)
+            a = jacobian.T if transposed is None else transposed
+        else:
+            a = jacobian.tocsc()
         try:
-            return _Cholmod(sp.csc_matrix(a), eps)
+            return _Cholmod(a if isinstance(a, sp.csc_matrix) else sp.csc_matrix(a), eps)
         except Exception:  # noqa: BLE001 - CholmodError (not positive definite): SuperLU decides
             pass
     import scipy.sparse.linalg as spla
@@ -155,7 +158,7 @@ class GramSolver:
         self._column_cache: dict = {}  # factorisation solves of unit columns, shared by rebinds
         if size:
             GramSolver.factorizations += 1
-            self._lu = factorise_gram(self.J, self.normal, self.eps)
+            self._lu = factorise_gram(self.J, self.normal, self.eps, self.JT)
 
     # ------------------------------------------------------------ rebinding
     def rebind(self, jacobian: sp.csr_matrix) -> "GramSolver":
