@@ -23,6 +23,7 @@ then uses OpenCascade.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -172,16 +173,26 @@ class _Template:
         return np.concatenate([v, d, np.stack(normals, axis=1), np.stack(refs, axis=1)], axis=1)
 
 
-def _fix_real(text: str) -> str:
-    mantissa, exponent = text.split("e")
-    return (mantissa if "." in mantissa else mantissa + ".") + "E" + str(int(exponent))
+_EXPONENT = re.compile(r"(\d)e([-+]?)0*(\d)")
 
 
 def _triple_texts(values: NDArray[np.float64]) -> list[str]:
-    """``(x,y,z)`` texts of rows (n, 3), every number a STEP REAL."""
-    r = [repr(x) if x != 0 else "0." for x in values.ravel().tolist()]
-    r = [_fix_real(x) if "e" in x else x for x in r]
-    return ["(%s,%s,%s)" % tuple(r[k : k + 3]) for k in range(0, len(r), 3)]
+    """``(x,y,z)`` texts of rows (n, 3), every number a STEP REAL (shortest round trip, a point always)."""
+    out = ["(%r,%r,%r)" % row for row in map(tuple, values.tolist())]
+    return [_EXPONENT.sub(_exponent, t) if "e" in t else t for t in out]
+
+
+def _exponent(match: re.Match) -> str:
+    """``1e-07`` -> ``1.E-7``; ``1.5e+16`` -> ``1.5E16`` (a mantissa without a point gets one)."""
+    digit, sign, lead = match.groups()
+    return f"{digit}{'' if _has_point_before(match) else '.'}E{'-' if sign == '-' else ''}{lead}"
+
+
+def _has_point_before(match: re.Match) -> bool:
+    text, start = match.string, match.start()
+    while start > 0 and text[start - 1].isdigit():
+        start -= 1
+    return start > 0 and text[start - 1] == "."
 
 
 def _product_text(name: str, n: int, brep: int, style: int, c: dict) -> str:

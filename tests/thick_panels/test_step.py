@@ -26,9 +26,12 @@ def _hex(color) -> str:
 
 
 def test_reals_are_step_reals():
-    assert step_module._triple_texts(np.array([[1.0, -0.0, 1e-07], [2.5e16, -3.25, 0.1]])) == [
-        "(1.0,0.,1.E-7)", "(2.5E16,-3.25,0.1)"
+    assert step_module._triple_texts(np.array([[1.0, -0.0, 1e-07], [2.5e16, -3.25, 0.1], [1e100, 1.5e-300, 0.0]])) == [
+        "(1.0,-0.0,1.E-7)", "(2.5E16,-3.25,0.1)", "(1.E100,1.5E-300,0.0)"
     ]
+    # every one reads back as the same float
+    for text in step_module._triple_texts(np.array([[1e-07, 2.5e16, 1.5e-300]])):
+        assert [float(x) for x in text.strip("()").split(",")] == [1e-07, 2.5e16, 1.5e-300]
 
 
 def test_parallel_file_equals_serial_and_reads_back(miura, tmp_path, monkeypatch):
