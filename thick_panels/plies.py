@@ -384,13 +384,14 @@ def _check_feasible(ply: Ply, panel: PanelOutline, rho: NDArray, thickness: floa
     area = abs(polygon_area(panel.polygon))
     limit = None
     reason = ""
+    far_face = [] if wave.collapse <= far else wave.polygons(far)
     if wave.collapse <= far:
         limit = wave.collapse - near  # the depth at which the wavefront vanishes, exact
         reason = "its trimmed far face vanishes"
-    elif wave.area(far) <= MIN_AREA_FRACTION * area:
+    elif sum(polygon_area(p) for p in far_face) <= MIN_AREA_FRACTION * area:
         limit = _largest_depth(wave, lambda d: wave.area(d) > MIN_AREA_FRACTION * area, far) - near
         reason = "its trimmed far face vanishes"
-    elif ply.vertical and len(wave.polygons(far)) > 1:
+    elif ply.vertical and len(far_face) > 1:
         limit = _largest_depth(wave, lambda d: len(wave.polygons(d)) <= 1, far) - near
         reason = "its trimmed far face falls apart"
     if limit is None:
