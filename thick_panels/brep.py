@@ -174,18 +174,74 @@ class _NeedsFusion(Exception):
 def step_solids(panel_set: PanelSet, rot: NDArray, trans: NDArray, a: int, b: int) -> list["StepSolid"]:
     """Plies ``a..b-1`` placed by ``rot`` (Q, 3, 3), ``trans`` (Q, 3) as :class:`thick_panels.step.StepSolid`.
 
+    Vertical-sided plies whose far face is one polygon of one layer (the usual
+    two-ply panel) are built together, by vertex count; the others from their
+    :attr:`~thick_panels.plies.Ply.pieces`.
+
     Raises:
         _NeedsFusion: a ply has several pieces (its fusion needs OpenCascade).
     """
     from thick_panels.step import StepSolid
 
-    out = []
+    out: list[StepSolid | None] = [None] * (b - a)
+    batched = _vertical_prisms(panel_set, rot, trans, a, b)
     for i in range(a, b):
         ply = panel_set.plies[i]
-        if len(ply.pieces) != 1:
-            raise _NeedsFusion(ply.label)
-        (v, f), = ply.pieces
-        out.append(StepSolid(v @ rot[i].T + trans[i], f, ply.label, 0 if ply.side is Side.TOP else 1))
+        colour = 0 if ply.side is Side.TOP else 1
+        if i in batched:
+            v, f = batched[i]
+        else:
+            if len(ply.pieces) != 1:
+                raise _NeedsFusion(ply.label)
+            (v, f), = ply.pieces
+            v = v @ rot[i].T + trans[i]
+        out[i - a] = StepSolid(v, f, ply.label, colour)
+    return out  # type: ignore[return-value]
+
+
+def _vertical_prisms(panel_set: PanelSet, rot: NDArray, trans: NDArray, a: int, b: int) -> dict[int, tuple]:
+    """Placed prisms ``{ply: (vertices (2n, 3), faces)}`` of the vertical plies ``a..b-1`` whose far face
+    is one cycle of one layer and has no coincident corners: :attr:`Ply.pieces`' prism, vectorised."""
+    groups: dict[tuple[int, bool], list[int]] = {}
+    for i in range(a, b):
+        ply = panel_set.plies[i]
+        wave = ply.wavefront
+        if not ply.vertical or len(wave.layers) != 1 or len(wave.layers[0].cycles) != 1 or wave.depth < ply.depths[1]:
+            continue
+        cycle = wave.layers[0].cycles[0]
+        if len(cycle) != len(wave.lines.normals) or (cycle != np.arange(len(cycle))).any():
+            continue
+        near, far = ply.depths
+        groups.setdefault((len(cycle), ply.side.sign * far > ply.side.sign * near), []).append(i)
+    out: dict[int, tuple] = {}
+    for (n, up), members in groups.items():
+        plies = [panel_set.plies[i] for i in members]
+        normals = np.stack([p.wavefront.lines.normals for p in plies])  # (K, n, 2)
+        depth = np.array([p.depths[1] for p in plies])[:, None]
+        c = np.stack([p.wavefront.lines.offsets for p in plies]) + np.stack([p.wavefront.lines.speeds for p in plies]) * depth
+        n1, c1 = np.concatenate((normals[:, -1:], normals[:, :-1]), axis=1), np.concatenate((c[:, -1:], c[:, :-1]), axis=1)
+        det = n1[..., 0] * normals[..., 1] - n1[..., 1] * normals[..., 0]
+        x = (c1 * normals[..., 1] - c * n1[..., 1]) / det
+        y = (n1[..., 0] * c - normals[..., 0] * c1) / det  # the far face (as Lines.vertices)
+        sign = np.array([p.side.sign for p in plies], dtype=np.float64)
+        z0 = sign * np.array([p.depths[0] for p in plies])
+        z1 = sign * depth[:, 0]
+        verts = np.concatenate([
+            np.stack([x, y, np.broadcast_to(z0[:, None], x.shape)], axis=-1),
+            np.stack([x, y, np.broadcast_to(z1[:, None], x.shape)], axis=-1),
+        ], axis=1)  # (K, 2n, 3)
+        scale = np.maximum(np.ptp(verts[..., :2], axis=1).max(axis=1), 1e-300)
+        ring = verts[:, :n]
+        step = np.concatenate((ring[:, 1:], ring[:, :1]), axis=1) - ring
+        distinct = (np.einsum("kij,kij->ki", step, step) > ((1e-9 * scale) ** 2)[:, None]).all(axis=1)
+        distinct &= np.abs(z1 - z0) > 0
+        idx = np.asarray(members)
+        placed = np.einsum("kij,kvj->kvi", rot[idx], verts) + trans[idx][:, None, :]
+        lo, hi = list(range(n)), list(range(n, 2 * n))
+        sides = [[i, (i + 1) % n, n + (i + 1) % n, n + i] for i in range(n)]
+        faces = [lo[::-1], hi] + sides if up else [lo, hi[::-1]] + [s[::-1] for s in sides]
+        for k in np.flatnonzero(distinct).tolist():
+            out[members[k]] = (placed[k], faces)
     return out
 
 

@@ -85,3 +85,17 @@ def test_a_ply_of_several_pieces_goes_to_opencascade(tmp_path):
     export_step(ps, None, tmp_path / "x.step")
     n_solids, volume, labels = step_module.read_step_solids(tmp_path / "x.step")
     assert n_solids == 1 and volume == pytest.approx(ps.plies[0].volume, rel=1e-9) and labels == ["P000-top"]
+
+
+def test_batched_prisms_are_the_plies_pieces(miura):
+    from thick_panels.brep import _vertical_prisms
+    from thick_panels.plies import ply_transforms
+
+    motion, ps = miura
+    rot, trans = ply_transforms(ps, motion.final)
+    batched = _vertical_prisms(ps, rot, trans, 0, len(ps.plies))
+    assert len(batched) == len(ps.plies)  # every two-ply prism of the Miura-ori
+    for i, (vertices, faces) in batched.items():
+        (v, f), = ps.plies[i].pieces
+        assert faces == f
+        assert np.allclose(vertices, v @ rot[i].T + trans[i], rtol=0, atol=1e-12)
