@@ -86,7 +86,7 @@ class Path:
         n = len(p)
         ends = range(n if self.closed else n - 1)
         if self.bulges is None or not np.any(self.bulges):
-            return np.vstack([p, p[:1]]) if self.closed else p.copy()
+            return np.concatenate((p, p[:1])) if self.closed else p.copy()
         out = []
         for i in ends:
             a, b, bulge = p[i], p[(i + 1) % n], float(self.bulges[i])

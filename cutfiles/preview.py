@@ -25,6 +25,7 @@ PathLike = Union[str, os.PathLike]
 
 _WIDTHS = {"CUT_OUTER": 0.7, "CUT_INNER": 0.7, "HINGE_LAYER": 0.8, "SCORE": 0.7, "VGROOVE": 0.6,
            "ENGRAVE": 0.4, "LABEL": 0.35}
+_PNG = {"compress_level": 3}  # zlib level: as small as the default 6 here, in two thirds of the time
 _LINE_PITCH = 1.2  # line spacing of a label of several lines, em (matplotlib's)
 _DASHES = {"M": (0, (6, 3)), "V": (0, (6, 2, 1.5, 2))}
 
@@ -117,7 +118,7 @@ def sheet_png(sheet: Sheet, colors: Mapping[str, int] | None = None, *, dpi: int
                 va="center", ha="left", family="DejaVu Sans")
     ax.text(w - pad * 0.3, top - title_h / 2 + pad * 0.15, sheet.name, fontsize=font * 2.2, fontweight="bold",
             ha="right", va="center", color="#333333")
-    return _saved(fig, format="png", dpi=dpi, metadata={"Software": None})
+    return _saved(fig, format="png", dpi=dpi, metadata={"Software": None}, pil_kwargs=_PNG)
 
 
 def render_assembly_map(layout: CutLayout, png: PathLike, pdf: PathLike | None = None) -> list[FilePath]:
@@ -170,7 +171,7 @@ def assembly_map(layout: CutLayout, *, pdf: bool = True) -> tuple[bytes, bytes |
     ax.text(x0, y1 + 0.45 * pad, "red dashed = mountain, blue dash-dot = valley"
             + ("; T = top ply (valley side), B = bottom ply" if layout.style == "parts" else ""),
             fontsize=font * 0.75, ha="left", va="center", color="#444444")
-    png_bytes = _saved(fig, format="png", dpi=150, metadata={"Software": None})
+    png_bytes = _saved(fig, format="png", dpi=150, metadata={"Software": None}, pil_kwargs=_PNG)
     pdf_bytes = _saved(fig, format="pdf", metadata={"Creator": None, "Producer": None, "CreationDate": None}) if pdf else None
     return png_bytes, pdf_bytes
 
