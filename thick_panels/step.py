@@ -173,7 +173,7 @@ class _Template:
         return np.concatenate([v, d, np.stack(normals, axis=1), np.stack(refs, axis=1)], axis=1)
 
 
-_EXPONENT = re.compile(r"(\d)e([-+]?)0*(\d)")
+_EXPONENT = re.compile(r"(\d+)(\.\d*)?e([-+]?)0*(?=\d)")
 
 
 def _triple_texts(values: NDArray[np.float64]) -> list[str]:
@@ -184,15 +184,8 @@ def _triple_texts(values: NDArray[np.float64]) -> list[str]:
 
 def _exponent(match: re.Match) -> str:
     """``1e-07`` -> ``1.E-7``; ``1.5e+16`` -> ``1.5E16`` (a mantissa without a point gets one)."""
-    digit, sign, lead = match.groups()
-    return f"{digit}{'' if _has_point_before(match) else '.'}E{'-' if sign == '-' else ''}{lead}"
-
-
-def _has_point_before(match: re.Match) -> bool:
-    text, start = match.string, match.start()
-    while start > 0 and text[start - 1].isdigit():
-        start -= 1
-    return start > 0 and text[start - 1] == "."
+    digits, fraction, sign = match.groups()
+    return f"{digits}{fraction or '.'}E{'-' if sign == '-' else ''}"
 
 
 def _product_text(name: str, n: int, brep: int, style: int, c: dict) -> str:
