@@ -40,6 +40,13 @@ INEXACT = 1e-2
 """A corrector step solved iteratively is accurate to ``INEXACT * tol / error`` (relative), at
 least :attr:`GramSolver.inner_tol`: enough to bring the error under ``tol`` in one step."""
 
+ITERATIVE_DAMPING = 1e-2
+"""The iterative (conjugate-gradient) solves damp by this share of ``eps`` only: a corrector's
+later steps then converge past the damping's bias (``eps / sigma^2`` in directions of small
+singular value ``sigma``, which held 40% of the steps of a 100 x 100 Miura-ori at 1.5e-12, just
+above the tolerance, for a third iteration); the factorisation keeps ``eps`` for the singular
+flat state, and the conjugate gradients never excite the null space (``J^T r`` has none of it)."""
+
 JACOBIAN_AHEAD = 1e2
 """Newton evaluates the next Jacobian with the residual when ``JACOBIAN_AHEAD * err**2 > tol``
 (the next iterate is not expected to converge), saving a second pass over the loops."""
@@ -181,9 +188,11 @@ class GramSolver:
         return self._lu.solve(b) if self._lu is not None else b / self.eps
 
     def _gram(self, y: NDArray) -> NDArray:
+        """The Gram matrix the iterative solves invert, damped by ``ITERATIVE_DAMPING * eps``."""
+        eps = ITERATIVE_DAMPING * self.eps
         if self.normal:
-            return self.JT @ (self.J @ y) + self.eps * y
-        return self.J @ (self.JT @ y) + self.eps * y
+            return self.JT @ (self.J @ y) + eps * y
+        return self.J @ (self.JT @ y) + eps * y
 
     def _solve(self, b: NDArray, column: NDArray | None = None, rtol: float | None = None) -> NDArray:
         """Solve ``(G + c c^T) y = b`` (G the regularised Gram of this J; c optional); by

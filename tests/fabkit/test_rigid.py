@@ -525,7 +525,8 @@ def test_min_norm_steps_match_the_dense_pseudo_inverse_with_either_factorisation
     _, jac2 = lk.evaluate(x + 1e-3 * rng.normal(size=len(x)), True)
     J2 = jac2.toarray()
     r2 = J2 @ rng.normal(size=J2.shape[1])
-    want = np.linalg.lstsq(J2.T @ J2 + gs.eps * np.eye(J2.shape[1]), J2.T @ r2, rcond=None)[0]
+    damping = solve.ITERATIVE_DAMPING * gs.eps  # the iterative solves damp less than the factorisation
+    want = np.linalg.lstsq(J2.T @ J2 + damping * np.eye(J2.shape[1]), J2.T @ r2, rcond=None)[0]
     np.testing.assert_allclose(gs.rebind(jac2).min_norm(r2), want, atol=1e-5 * np.abs(want).max())
 
 
