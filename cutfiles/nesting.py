@@ -348,15 +348,19 @@ class Nester:
                 sheet_index += 1
                 continue
             if state.pieces:  # the lattice and shift that leave the most parts clear of what is there
-                best = (0, lattice, positions[:0])
+                # most parts first, then the least reach to the right (the free strip left widest)
+                best = (0, -np.inf, lattice, positions[:0])
                 for lat in lattices[:_PARTIAL_LATTICES] if room > 0 else ():
                     for shift in lattice_shifts(lat):
                         moved = lattice_positions(lat, self.usable + np.r_[shift, 0.0, 0.0])
                         moved = moved[self._clear(state, lat.unit, moved)]
                         count = min(len(moved) * len(lat.unit.angles), len(todo))
-                        if count > best[0]:
-                            best = (count, lat, moved)
-                _, lattice, positions = best
+                        if not count:
+                            continue
+                        reach = -(moved[(count - 1) // len(lat.unit.angles), 0] + lat.unit.bounds[2])
+                        if (count, reach) > best[:2]:
+                            best = (count, reach, lat, moved)
+                _, _, lattice, positions = best
             unit = lattice.unit
             used_pieces, used_outlines = [], []
             for p in positions:
