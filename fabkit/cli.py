@@ -771,6 +771,9 @@ def view(
     from fabkit.view.command import view_command
 
     def fold_it(cp: Any) -> tuple[Any, str, str]:
+        from fabkit import limits
+
+        limits.FOLD_VERTICES.check(cp.num_vertices, where=str(source), what="vertex count for folding")
         _checked_frames(frames, cp.num_vertices)
         return fold_by_model(cp, percent=100.0 if percent is None else percent, frames=frames, model=model,
                              rigid_facets=False)
