@@ -51,6 +51,9 @@ MAX_LOAD_UPDATES = 30
 
 HOLD_UPDATES = 8
 
+MAX_REFINEMENTS = 8
+"""Times a frame whose load search fails is retried from the last step in two halves."""
+
 HOLD_LOAD = 1.1
 """Where a fold snaps past a frame's percent, the held state is found under this times the load
 that snaps."""
@@ -238,7 +241,7 @@ def _newton(
     while it < settings.max_iterations:
         it += 1
         allowed = max(_limits(model, reference), LIMIT_SLACK) if settings.keep_signs else np.inf
-        turn = np.maximum(np.abs(reference), np.pi) + LIMIT_SLACK  # no hinge turns on through its other face
+        turn = np.maximum(np.abs(reference), np.pi + LIMIT_SLACK)  # no hinge turns on through its other face
         chord = False
         d = None
         if chord_ok and factor.lu is not None:
@@ -367,8 +370,12 @@ def solve_steps(
     loads_seen: list[tuple[float, float]] = []  # (fraction reached, load) of the last two steps
     out_x, out_rho, records = [], [], []
     first = True
-    for p in loads:
+    pending = [float(q) for q in loads]
+    refinements = 0
+    while pending:
+        p = pending.pop(0)
         goal = p / 100.0
+        before = (x, reference)
         if first:
             x = seed(model, target * goal, scale)
             reference = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
@@ -386,6 +393,13 @@ def solve_steps(
             model, x, reference, goal, _predicted_load(loads_seen, goal, ratio), creases, settings, scale,
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
+        last = records[-1].percent if records else 0.0
+        if exact and abs(reached - goal) > 1e-6 and refinements < MAX_REFINEMENTS and p - last > 0.5 and not first:
+            # the path turns too sharply for this step: go back and take it in two halves
+            refinements += 1
+            x, reference = before
+            pending[:0] = [0.5 * (last + p), p]
+            continue
         if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD and passed is not None:
             raise InputError(
                 f"the compliant model cannot stop at {p:.4g}%: under a load of {100 * lam:.4g}% of the targets "
@@ -401,9 +415,10 @@ def solve_steps(
         if exact and abs(reached - goal) > 1e-6:
             raise InputError(
                 f"the compliant model folds this pattern only to {100 * reached:.4g}% of the {p:.4g}% asked, "
-                f"with every crease loaded to {100 * lam:.4g}% of its target: it does not fold from the flat "
-                "sheet without stretching (as crossing straight lines, an eggbox, cannot); try the rigid model "
-                "or a folded start"
+                f"with every crease loaded to {100 * lam:.4g}% of its target: its facets would have to bend "
+                f"or stretch more than the creases can make them (facet bending {_facet_ratio(model):.3g} times "
+                "as stiff as a crease; crossing straight lines, an eggbox, cannot fold from flat at all); try "
+                "softer facets (Stiffness(facet=...)), the rigid model or a folded start"
             )
         ratio = lam / max(reached, 1e-300)
         loads_seen = loads_seen[-1:] + [(reached, lam)]
@@ -424,6 +439,14 @@ def solve_steps(
         stats["cg_iterations"] = stats.get("cg_iterations", 0) + factor.cg_iterations
         stats["chord_steps"] = stats.get("chord_steps", 0) + factor.chord_steps
     return out_x, out_rho, records
+
+
+def _facet_ratio(model: BarHinge) -> float:
+    """Facet (diagonal) bending stiffness over crease stiffness, per unit length (median of each)."""
+    length = model.bar_length[model.hinge_edges]
+    per = model.hinge_stiffness / length
+    crease, facet = per[model.hinge_kind == CREASE], per[model.hinge_kind != CREASE]
+    return float(np.median(facet) / np.median(crease)) if len(crease) and len(facet) else 1.0
 
 
 def _predicted_load(seen: list[tuple[float, float]], goal: float, ratio: float) -> float:
