@@ -23,7 +23,6 @@ then uses OpenCascade.
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -173,19 +172,16 @@ class _Template:
         return np.concatenate([v, d, np.stack(normals, axis=1), np.stack(refs, axis=1)], axis=1)
 
 
-_EXPONENT = re.compile(r"(\d+)(\.\d*)?e([-+]?)0*(?=\d)")
-
-
 def _triple_texts(values: NDArray[np.float64]) -> list[str]:
-    """``(x,y,z)`` texts of rows (n, 3), every number a STEP REAL (shortest round trip, a point always)."""
-    out = ["(%r,%r,%r)" % row for row in map(tuple, values.tolist())]
-    return [_EXPONENT.sub(_exponent, t) if "e" in t else t for t in out]
-
-
-def _exponent(match: re.Match) -> str:
-    """``1e-07`` -> ``1.E-7``; ``1.5e+16`` -> ``1.5E16`` (a mantissa without a point gets one)."""
-    digits, fraction, sign = match.groups()
-    return f"{digits}{fraction or '.'}E{'-' if sign == '-' else ''}"
+    """``(x,y,z)`` texts of rows (n, 3), every number a STEP REAL with a point: the shortest
+    round trip (``repr``) where that has no exponent, else 17 digits in ``%E`` form."""
+    flat = np.asarray(values, dtype=np.float64).ravel()
+    texts = list(map(repr, flat.tolist()))
+    size = np.abs(flat)
+    for k in np.flatnonzero(((size < 1e-4) & (size != 0)) | (size >= 1e16)).tolist():  # repr's exponent form
+        texts[k] = "%.16E" % flat[k]
+    triples = iter(texts)
+    return ["(%s,%s,%s)" % t for t in zip(triples, triples, triples)]
 
 
 def _product_text(name: str, n: int, brep: int, style: int, c: dict) -> str:

@@ -26,12 +26,13 @@ def _hex(color) -> str:
 
 
 def test_reals_are_step_reals():
-    assert step_module._triple_texts(np.array([[1.0, -0.0, 1e-07], [2.5e16, -3.25, 0.1], [1e100, 1.5e-300, 0.0]])) == [
-        "(1.0,-0.0,1.E-7)", "(2.5E16,-3.25,0.1)", "(1.E100,1.5E-300,0.0)"
-    ]
-    # every one reads back as the same float
-    for text in step_module._triple_texts(np.array([[1e-07, 2.5e16, 1.5e-300]])):
-        assert [float(x) for x in text.strip("()").split(",")] == [1e-07, 2.5e16, 1.5e-300]
+    values = np.array([[1.0, -0.0, 1e-07], [2.5e16, -3.25, 0.1], [1e-4, 9e15, 6.123233995736766e-17]])
+    texts = step_module._triple_texts(values)
+    assert texts[1].endswith(",-3.25,0.1)") and texts[2].startswith("(0.0001,9000000000000000.0,")
+    for text, row in zip(texts, values):
+        numbers = text.strip("()").split(",")
+        assert all("." in x and "e" not in x for x in numbers)  # REAL: digits, a point, an E exponent
+        assert [float(x) for x in numbers] == row.tolist()  # the same doubles read back
 
 
 def test_parallel_file_equals_serial_and_reads_back(miura, tmp_path, monkeypatch):
