@@ -123,6 +123,11 @@ def test_rigid_foldable_miura_matches_the_rigid_solver() -> None:
         assert aligned_gap(soft.vertices_coords[k], rigid.vertices_coords[k]) < 1e-3 * size
     assert soft.faces_strain.max() < 1e-5
     assert soft.report["flipped_creases"] == []
+    # paper's default facets (100 times a crease) pass too on this sheet; on larger ones the uniform
+    # crease load bends them further from the rigid motion (benchmarks/compliant.py --rigid)
+    paper = fold(cp, 90.0, frames=3, steps=6)
+    for k in range(3):
+        assert aligned_gap(paper.vertices_coords[k], rigid.vertices_coords[k]) < 1e-3 * size
 
 
 # ------------------------------------------------------------------ real patterns
@@ -143,6 +148,54 @@ def test_real_bases_fold_to_90_percent_without_flips(name: str) -> None:
     assert m.report["max_strain"] < 0.05
     crease = np.isin(cp.edges_assignment, ["M", "V"])
     assert (np.sign(m.edges_foldAngle[-1, crease]) == np.sign(cp.edges_foldAngle[crease])).mean() > 0.9
+
+
+def _keeps_its_signs(cp: CreasePattern, m) -> None:
+    """No crease ends any load step (nor the fold) more than the flip tolerance on the wrong side."""
+    from fabkit.compliant.solve import FLIP_TOLERANCE
+
+    assert m.percents[-1] == 90.0
+    assert m.report["flipped_creases"] == [] and all(s["flipped_creases"] == [] for s in m.report["steps"])
+    crease = np.flatnonzero(np.isin(cp.edges_assignment, ["M", "V"]))
+    side = m.edges_foldAngle[-1, crease] * np.sign(cp.edges_foldAngle[crease])
+    assert side.min() > -FLIP_TOLERANCE
+    # the crease furthest along sits on 90% of its target (a percent as the rigid solver means it)
+    assert (side / np.abs(cp.edges_foldAngle[crease])).max() == pytest.approx(0.9, abs=1e-6)
+    assert np.isfinite(m.faces_strain[-1]).all() and 0 < m.report["max_strain"] < 0.05
+
+
+@pytest.mark.parametrize("name", ["crane.svg", "singlesquaretwist.svg"])
+def test_origami_simulator_models_fold_to_90_percent_keeping_crease_signs(name: str) -> None:
+    # both flipped creases (the crane) or were refused (the twist snaps through) before
+    from fabkit.io import read_crease_pattern
+
+    cp = read_crease_pattern(CORPUS / name)
+    _keeps_its_signs(cp, fold(cp, 90.0))
+
+
+def test_triangulated_square_twist_snaps_through_and_is_held_at_90_percent() -> None:
+    from fabkit.patterns import square_twist
+
+    cp = square_twist().triangulated()
+    # a bistable twist: under a uniform load it jumps from ~85% to flat, so 90% is a held state
+    _keeps_its_signs(cp, fold(cp, 90.0))
+
+
+def test_waterbomb_tessellation_folds_to_90_percent_keeping_crease_signs() -> None:
+    from fabkit.patterns import waterbomb
+
+    cp = waterbomb(3, 3)
+    _keeps_its_signs(cp, fold(cp, 90.0))
+
+
+def test_facets_too_stiff_to_fold_are_refused_with_the_reason() -> None:
+    from fabkit.io import read_crease_pattern
+
+    cp = read_crease_pattern(CORPUS / "flappingBird.svg")
+    with pytest.raises(InputError, match=r"only to .*% of the 90% asked.*facet bending 100 times"):
+        fold(cp, 90.0, steps=10)
+    # with facets as soft as the creases (Origami Simulator's default ratio) it folds, signs kept
+    _keeps_its_signs(cp, fold(cp, 90.0, stiffness=Stiffness(facet=0.01)))
 
 
 def test_energy_decreases_within_every_newton_solve() -> None:
