@@ -36,9 +36,12 @@ import scipy.sparse as sp
 
 EPS_RELATIVE = 1e-10
 
-INEXACT = 1e-2
+INEXACT = 1e-4
 """A corrector step solved iteratively is accurate to ``INEXACT * tol / error`` (relative), at
-least :attr:`GramSolver.inner_tol`: enough to bring the error under ``tol`` in one step."""
+least :attr:`GramSolver.inner_tol`: enough to bring the error under ``tol`` in one step (the
+normal equations' residual understates the constraints' on large sheets: at 1e-2, 150 x 150
+Miura-ori steps took 125 Newton iterations and 57 factorisations for 50 steps; at 1e-4, 107
+and 52)."""
 
 ITERATIVE_DAMPING = 1e-2
 """The iterative (conjugate-gradient) solves damp by this share of ``eps`` only: a corrector's
