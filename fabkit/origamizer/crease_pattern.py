@@ -203,11 +203,12 @@ def _inside_convex(p: NDArray, poly: NDArray, tol: float) -> bool:
     return bool((d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0] >= -tol * np.linalg.norm(d, axis=1)).all())
 
 
-def vertex_molecule(corners: NDArray, mids: NDArray, tol: float) -> tuple[list, bool]:
+def vertex_molecule(corners: NDArray, mids: NDArray, tol: float, free: NDArray | None = None) -> tuple[list, bool]:
     """Pieces of one vertex-tucking molecule.
 
     ``corners`` (N, 2) CCW corner copies, ``mids`` (N, 2) midpoint of the side from
-    corner n to n+1. Returns ([(points (K, 2), side tags (K,))], valid) where tag k
+    corner n to n+1, ``free`` (N,) True on a side of the paper's boundary (no tuck: ridges
+    may cross it anywhere). Returns ([(points (K, 2), side tags (K,))], valid) where tag k
     labels the side from point k to k+1: 'side', 'ridge', 'fanM' or 'fanV'.
     """
     keep = [0]
@@ -220,12 +221,14 @@ def vertex_molecule(corners: NDArray, mids: NDArray, tol: float) -> tuple[list, 
         return [], True
     c = corners[keep]
     # midpoint of distinct side (keep[a] -> keep[a+1]): the nonzero original side in between
-    m = []
+    m, fr = [], []
+    free = np.zeros(len(corners), dtype=bool) if free is None else np.asarray(free, dtype=bool)
     for a in range(len(keep)):
         lo, hi = keep[a], keep[(a + 1) % len(keep)]
         span = range(lo, hi) if hi > lo else list(range(lo, len(corners))) + list(range(0, hi))
         side = max(span, key=lambda s: np.linalg.norm(corners[(s + 1) % len(corners)] - corners[s]))
         m.append(mids[side])
+        fr.append(free[side])
     m = np.asarray(m)
     n = len(c)
     area = _signed_area(c)
@@ -260,6 +263,11 @@ def vertex_molecule(corners: NDArray, mids: NDArray, tol: float) -> tuple[list, 
                     owner[key] = t
         total = sum(abs(_signed_area(p)) for p, _ in pieces)
         valid = abs(total - area) <= 1e-7 * area
+    if not valid:
+        pieces = _clipped_voronoi(c, m, np.asarray(fr), tol)
+        valid = bool(pieces) and all(_signed_area(p) >= -tol * tol for p, _ in pieces)
+        if valid:
+            valid = abs(sum(abs(_signed_area(p)) for p, _ in pieces) - area) <= 1e-7 * area
     if not valid:
         p = c.mean(axis=0)
         pieces = []
@@ -334,6 +342,72 @@ def _bisector_tree(c: NDArray, m: NDArray, tol: float) -> list:
     return pieces
 
 
+
+def _clip_halfplane(poly: NDArray, n: NDArray, b: float) -> NDArray:
+    """Convex polygon (K, 2) clipped to {p: n . p <= b} (Sutherland-Hodgman)."""
+    if not len(poly):
+        return poly
+    s = poly @ n - b
+    out = []
+    for k in range(len(poly)):
+        p, q, sp_, sq = poly[k], poly[(k + 1) % len(poly)], s[k], s[(k + 1) % len(poly)]
+        if sp_ <= 0:
+            out.append(p)
+        if (sp_ < 0 < sq) or (sq < 0 < sp_):
+            out.append(p + (q - p) * (sp_ / (sp_ - sq)))
+    return np.asarray(out).reshape(-1, 2)
+
+
+def _clipped_voronoi(c: NDArray, m: NDArray, free: NDArray, tol: float) -> list:
+    """Voronoi cells of the corners ``c`` (N, 2, CCW) inside their polygon, fanned from each corner.
+
+    Sides flagged ``free`` (the paper's boundary) may be crossed by ridges anywhere; every
+    other side (a tuck end) must meet the diagram only at its midpoint ``m``, else []
+    is returned. Every Voronoi vertex is equidistant from its corners, so its sectors
+    pair up about each ridge (Kawasaki).
+    """
+    n = len(c)
+    pieces: list = []
+    for a in range(n):
+        cell = c.copy()
+        for b in range(n):
+            if b != a:
+                nrm = c[b] - c[a]
+                cell = _clip_halfplane(cell, nrm, 0.5 * float(nrm @ (c[a] + c[b])))
+        # drop repeated cell vertices
+        keep = [p for k, p in enumerate(cell) if np.linalg.norm(p - cell[k - 1]) > tol] if len(cell) else []
+        cell = np.asarray(keep).reshape(-1, 2)
+        if len(cell) < 3:
+            return []
+        k0 = int(np.argmin(np.linalg.norm(cell - c[a], axis=1)))
+        if np.linalg.norm(cell[k0] - c[a]) > tol:
+            return []
+        cell = np.roll(cell, -k0, axis=0)
+        # what each cell vertex lies on: a polygon side (index) or inside (-1)
+        on_side = []
+        for p in cell:
+            d = np.roll(c, -1, axis=0) - c
+            r = p - c
+            dist = np.abs(d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0]) / np.linalg.norm(d, axis=1)
+            on_side.append(np.flatnonzero(dist <= tol))
+        for k in range(1, len(cell)):
+            p = cell[k]
+            for s in on_side[k]:
+                if free[s]:
+                    continue
+                ok = np.linalg.norm(p - m[s]) <= tol or np.linalg.norm(p - c[s]) <= tol \
+                    or np.linalg.norm(p - c[(s + 1) % n]) <= tol
+                if not ok:
+                    return []
+        for k in range(1, len(cell) - 1):
+            p, q = cell[k], cell[k + 1]
+            common = np.intersect1d(on_side[k], on_side[k + 1])
+            t_pq = "side" if len(common) else "ridge"
+            t_a = "side" if k == 1 else "fan"
+            t_b = "side" if k + 1 == len(cell) - 1 else "fan"
+            pieces.append((np.array([c[a], p, q]), [t_a, t_pq, t_b]))
+    return pieces
+
 def invalid_molecules(rings, theta: NDArray, w_slot: NDArray) -> int:
     """How many vertex-tucking molecules get no valid bisector/Voronoi crease layout.
 
@@ -353,9 +427,10 @@ def invalid_molecules(rings, theta: NDArray, w_slot: NDArray) -> int:
             continue
         corners = np.concatenate([[np.zeros(2)], np.cumsum(s, axis=0)[:-1]])
         mids = corners + 0.5 * s
+        free = rings.gap_edge[sl] < 0
         if _signed_area(corners) < 0:
-            corners, mids = corners[::-1], np.roll(mids[::-1], -1, axis=0)
-        parts, valid = vertex_molecule(corners, mids, 1e-7 * scale)
+            corners, mids, free = corners[::-1], np.roll(mids[::-1], -1, axis=0), np.roll(free[::-1], -1)
+        parts, valid = vertex_molecule(corners, mids, 1e-7 * scale, free)
         bad += not valid
     return bad
 
@@ -443,9 +518,10 @@ def build_sheet(surface: Surface, lay: Layout) -> Sheet:
                 mids.append(0.5 * (corners[k] + corners[(k + 1) % len(corners)]))
         # ring order: corner k, then the gap to corner k+1; orient CCW on the sheet
         mids = np.asarray(mids)
+        free = gaps < 0
         if len(corners) >= 3 and _signed_area(corners) < 0:
-            corners, mids = corners[::-1], np.roll(mids[::-1], -1, axis=0)
-        parts, valid = vertex_molecule(corners, mids, 1e-7 * scale)
+            corners, mids, free = corners[::-1], np.roll(mids[::-1], -1, axis=0), np.roll(free[::-1], -1)
+        parts, valid = vertex_molecule(corners, mids, 1e-7 * scale, free)
         if parts:
             molecule_count += 1
             fallback += not valid
@@ -464,7 +540,9 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
     all_pts = np.concatenate([p for p, *_ in pieces])
     owner_role = [r for *_, roles in pieces for r in roles]
     tree = cKDTree(all_pts)
-    pairs = tree.query_pairs(max(tol, 1e-12), output_type="ndarray")
+    # at least twice the CreasePattern's own coincidence tolerance (1e-9 of its extent)
+    snap = max(tol, 2e-9 * max(float(np.ptp(all_pts, axis=0).max()), 1.0), 1e-12)
+    pairs = tree.query_pairs(snap, output_type="ndarray")
     parent = np.arange(len(all_pts))
 
     def find(x):

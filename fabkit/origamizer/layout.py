@@ -33,6 +33,8 @@ from fabkit.origamizer.mesh import HalfEdges, Surface
 
 THETA_MARGIN = np.radians(0.5)
 """Margin (radians) of the strict angle inequalities |theta| < pi and Theta < pi."""
+GABRIEL_MARGIN = 1e-3
+"""Margin of the molecules' Gabriel condition (c_k - c_j).(c_{k+1} - c_j) >= margin |c_{k+1} - c_k|^2."""
 
 
 @dataclass(frozen=True)
@@ -330,7 +332,7 @@ def closure_system(rings: Rings, theta: NDArray) -> tuple[sp.csr_matrix, NDArray
 
 
 def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple[float, ...] = (1.0,),
-            judge=None) -> tuple[NDArray, NDArray, float, dict]:
+            judge=None, refine: bool = True) -> tuple[NDArray, NDArray, float, dict]:
     """Widths w (n,) and w(b, a) (E_int,): closure, both ends >= 0, least tuck area.
 
     Phase 1 maximises sum of t_k, t_k = min(width of tuck end k, ``margin`` x mean edge
@@ -410,9 +412,164 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
             break
     bad, share, y = best
     info["least_area_share"] = share
+    info["gabriel_violations"], info["sqp_iterations"] = 0, 0
+    if bad and refine:
+        lo_r, hi_r = lo + slack, hi.copy()  # the true bounds: the LP's own tolerance stays within the slack
+        lo_r[fixed] = hi_r[fixed] = hi[fixed]
+        z, ginfo = gabriel_refine(rings, theta, y.copy(), A, lo_r, hi_r)
+        z[~fixed] = solver.project(z[~fixed], d_free, iterations=5)
+        bad_z = judge(z, z[:n_int] + delta)
+        info.update(ginfo)
+        if bad_z < bad:
+            y, bad = z, bad_z
+    info["invalid_molecules"] = int(bad)
     residual = float(np.abs(A_all @ y - d_all).max(initial=0.0))
     return y, y[:n_int] + delta, residual, info
 
+
+
+def _molecule_corners(rings: Rings, phi: NDArray, delta: NDArray) -> tuple[sp.csr_matrix, sp.csr_matrix, NDArray, NDArray]:
+    """Corner copies of every vertex-tucking molecule as affine maps of the unknowns y (n,).
+
+    Rebuilt from the sides alone (as ``crease_pattern.invalid_molecules``): corner j of
+    vertex v's ring (global index = slot offsets[v] + j) sits at
+    sum_{m < j} w(v, gap m) (cos Phi_m, sin Phi_m), with w(v, gap) = y[var] (+ delta[var]
+    at an edge's second end). Returns Bx, By (S, n) and ex, ey (S,): c = (Bx y + ex, By y + ey).
+    """
+    S = len(rings.vertex)
+    n = rings.num_vars
+    far = (rings.gap_edge >= 0) & (rings.gap_sign < 0)
+    off = np.where(far, delta[np.where(far, rings.gap_var, 0)], 0.0)
+    rows, cols, vx, vy = [], [], [], []
+    ex = np.zeros(S)
+    ey = np.zeros(S)
+    cx, cy = np.cos(phi), np.sin(phi)
+    for v in range(rings.num_vertices):
+        a, b = int(rings.offsets[v]), int(rings.offsets[v + 1])
+        for j in range(a + 1, b):
+            m = np.arange(a, j)
+            rows.append(np.full(len(m), j))
+            cols.append(rings.gap_var[m])
+            vx.append(cx[m])
+            vy.append(cy[m])
+            ex[j] = float(off[m] @ cx[m])
+            ey[j] = float(off[m] @ cy[m])
+    r = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
+    c = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
+    Bx = sp.csr_matrix((np.concatenate(vx) if vx else np.zeros(0), (r, c)), shape=(S, n))
+    By = sp.csr_matrix((np.concatenate(vy) if vy else np.zeros(0), (r, c)), shape=(S, n))
+    return Bx, By, ex, ey
+
+
+def _gabriel_triples(rings: Rings) -> NDArray[np.int64]:
+    """(Q, 3) global corner indices (k, k + 1, j): tuck side k of a molecule of >= 3 corners, every other corner j."""
+    out = []
+    for v in range(rings.num_vertices):
+        a, b = int(rings.offsets[v]), int(rings.offsets[v + 1])
+        N = b - a
+        if N < 3:
+            continue
+        for k in range(N):
+            k1 = (k + 1) % N
+            if rings.gap_edge[a + k] < 0:
+                continue  # the paper's boundary: ridges may cross it anywhere
+            for j in range(N):
+                if j != k and j != k1:
+                    out.append((a + k, a + k1, a + j))
+    return np.asarray(out, dtype=np.int64).reshape(-1, 3)
+
+
+def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, lo: NDArray, hi: NDArray,
+                   judge=None, iterations: int = 40) -> tuple[NDArray, dict]:
+    """Widths y (n,) moved within A y = const and lo <= y <= hi so that every molecule is Gabriel.
+
+    The Voronoi crease layout of a convex vertex-tucking molecule is valid (every Voronoi
+    vertex inside, every ridge leaving its side's midpoint inward) exactly when no corner
+    lies in the closed disk on a side as diameter: g = (c_k - c_j) . (c_{k+1} - c_j) > 0 for
+    every side k and other corner j (then each point of side k is nearer its own ends than
+    any other corner, so the Voronoi diagram crosses the polygon only at the midpoints).
+    g is quadratic in y; a sequential LP (HiGHS) with a trust region minimises the summed
+    violation (below ``GABRIEL_MARGIN`` x the side's squared length), keeping the closure
+    rows A and the bounds. Returns the widths and {'gabriel_violations', 'sqp_iterations'}.
+    """
+    n_int = len(rings.interior_edges)
+    ell = rings.lengths[rings.interior_edges]
+    delta = 2 * ell * np.sin(0.5 * theta[:n_int])
+    delta = np.concatenate([delta, np.zeros(rings.num_vars - n_int)])
+    _, _, phi = closure_system(rings, theta)
+    Bx, By, ex, ey = _molecule_corners(rings, phi, delta)
+    tri = _gabriel_triples(rings)
+    L = float(rings.lengths.mean())
+    info = {"gabriel_violations": 0, "sqp_iterations": 0}
+    if not len(tri):
+        return y, info
+    k, k1, j = tri.T
+    cx, cy = Bx @ y + ex, By @ y + ey
+    apart = np.minimum(np.hypot(cx[k] - cx[j], cy[k] - cy[j]), np.hypot(cx[k1] - cx[j], cy[k1] - cy[j]))
+    k, k1, j = tri[apart > 1e-7 * L].T  # a corner on a side's end (a zero-width tuck end) is one corner
+    Dk, Dk1 = (Bx[k] - Bx[j]).tocsr(), (Bx[k1] - Bx[j]).tocsr()
+    Ek, Ek1 = (By[k] - By[j]).tocsr(), (By[k1] - By[j]).tocsr()
+    Sx, Sy = (Bx[k1] - Bx[k]).tocsr(), (By[k1] - By[k]).tocsr()
+    fixed = lo >= hi
+    free = np.flatnonzero(~fixed)
+
+    def parts(y):
+        ax, ay = Dk @ y + ex[k] - ex[j], Ek @ y + ey[k] - ey[j]
+        bx, by = Dk1 @ y + ex[k1] - ex[j], Ek1 @ y + ey[k1] - ey[j]
+        sx, sy = Sx @ y + ex[k1] - ex[k], Sy @ y + ey[k1] - ey[k]
+        return ax, ay, bx, by, sx, sy
+
+    def violation(y):
+        ax, ay, bx, by, sx, sy = parts(y)
+        g = ax * bx + ay * by - GABRIEL_MARGIN * (sx * sx + sy * sy)
+        return g
+
+    def merit(y):
+        return float(np.maximum(0.0, -violation(y)).sum())
+
+    rho = 0.2 * L
+    cur = merit(y)
+    A_free = A[:, free].tocsr()
+    it = 0
+    for it in range(1, iterations + 1):
+        if cur <= 1e-14 * L * L:
+            break
+        ax, ay, bx, by, sx, sy = parts(y)
+        g = ax * bx + ay * by - GABRIEL_MARGIN * (sx * sx + sy * sy)
+        J = (sp.diags(bx) @ Dk + sp.diags(by) @ Ek + sp.diags(ax) @ Dk1 + sp.diags(ay) @ Ek1
+             - 2 * GABRIEL_MARGIN * (sp.diags(sx) @ Sx + sp.diags(sy) @ Sy)).tocsr()[:, free]
+        near = np.flatnonzero(g < 4 * rho * np.abs(J).sum(axis=1).A1 + 1e-12 * L * L)
+        q = len(near)
+        nf = len(free)
+        # variables: dy (nf), s (q) >= 0;  -J dy - s <= g;  A dy = 0
+        c = np.concatenate([np.zeros(nf), np.full(q, 1.0 / (L * L))])
+        A_ub = sp.hstack([-J[near], -sp.identity(q, format="csr")]).tocsr()
+        A_eq = sp.hstack([A_free, sp.csr_matrix((A.shape[0], q))]).tocsr()
+        lo_d = np.maximum(lo[free] - y[free], -rho)
+        hi_d = np.minimum(hi[free] - y[free], rho)
+        bounds = np.column_stack([np.concatenate([np.minimum(lo_d, 0.0), np.zeros(q)]),
+                                  np.concatenate([np.maximum(hi_d, 0.0), np.full(q, np.inf)])])
+        res = linprog(c, A_ub=A_ub, b_ub=g[near], A_eq=A_eq, b_eq=np.zeros(A.shape[0]), bounds=bounds,
+                      method="highs")
+        if res.status != 0:
+            break
+        trial = y.copy()
+        trial[free] += res.x[:nf]
+        new = merit(trial)
+        if res.fun * L * L >= 0.99 * cur:
+            if new < cur:
+                y, cur = trial, new
+            break  # a stationary point of the violation: these tuck angles allow no better
+        if new < cur:
+            y, cur = trial, new
+            rho = min(2 * rho, L)
+        else:
+            rho *= 0.3
+            if rho < 1e-6 * L:
+                break
+    info["sqp_iterations"] = it
+    info["gabriel_violations"] = int((violation(y) < -1e-12 * L * L).sum())
+    return y, info
 
 def _edge_ends(rings: Rings) -> NDArray[np.int64]:
     """(E_int, 2) vertices (a, b) of each interior edge variable."""
