@@ -145,16 +145,74 @@ def test_kawasaki_maekawa_at_molecule_vertices(models, name):
     assert not (set(mae.failing.tolist()) & keep)
     checked = set(kaw.items.tolist()) & keep
     assert len(checked) == len(keep)  # every one of them carries creases and was checked
-    if name in ("grid", "cube_corner", "qbert"):
+    if name in ("grid", "cube_corner", "qbert", "mask"):
         assert res.sheet.report["fallback_molecules"] == 0
         assert len(keep) == len(res.sheet.molecule_vertices) > 0
+        assert not set(kaw.failing.tolist()) & set(res.sheet.molecule_vertices.tolist())
 
 
-def test_fallback_molecules_are_a_minority(models):
-    """Known limitation: some vertex molecules have no valid bisector layout (counted, drawn as fans)."""
-    for name in ("mask", "dome"):
-        rep = models[name].sheet.report
-        assert rep["fallback_molecules"] <= 0.4 * rep["vertex_molecules"], name
+def test_dome_invalid_molecules_exact_count(models):
+    """Known limitation: 5 of the dome's 193 molecules (4-valent interior vertices whose two
+    opposite tuck ends the layout leaves near 0: sliver quadrilaterals with a corner inside a
+    side's diametral disk) have no valid layout for these tuck angles; they are drawn as fans
+    and their 15 fan vertices fail Kawasaki. Everything else holds (the test above)."""
+    res = models["dome"]
+    rep = res.sheet.report
+    assert rep["fallback_molecules"] == 5 and rep["vertex_molecules"] == 193
+    mol = set(res.sheet.molecule_vertices.tolist())
+    assert len(set(checks.kawasaki(res.sheet.cp).failing.tolist()) & mol) == 15
+    assert not set(checks.maekawa(res.sheet.cp).failing.tolist()) & mol
+
+
+def _kawasaki_at_inner_nodes(pieces, corners, tol=1e-9):
+    """Alternating sector sums (rad) at every piece vertex strictly inside the polygon ``corners``."""
+    from shapely.geometry import Point, Polygon
+
+    poly = Polygon(corners)
+    pts = np.concatenate([p for p, _ in pieces])
+    nodes = [q for q in np.unique(np.round(pts, 9), axis=0) if poly.buffer(-1e-7).contains(Point(q))]
+    sums = []
+    for q in nodes:
+        dirs = []
+        for p, _ in pieces:
+            k = np.flatnonzero(np.linalg.norm(p - q, axis=1) < tol)
+            for i in k:
+                for nb in (p[i - 1], p[(i + 1) % len(p)]):
+                    dirs.append(np.arctan2(*(nb - q)[::-1]))
+        ang = np.unique(np.round(np.asarray(dirs), 9))
+        sectors = np.diff(np.concatenate([ang, [ang[0] + 2 * np.pi]]))
+        sums.append(abs(sectors[::2].sum() - sectors[1::2].sum()))
+    return nodes, np.asarray(sums)
+
+
+def test_boundary_molecule_free_side():
+    """Pentagon (0,0) (4,0) (3.5,1) (2,3) (0.5,1): corner (3.5,1) lies in the base's diametral
+    disk, (0-3.5)(4-3.5) + (0-1)(0-1) = -0.75 < 0, so with every side a tuck end there is no
+    valid layout; with the base the paper's boundary the clipped Voronoi cells fold: the inner
+    node (2, 1.4375) (circumcentre of the top three) is equidistant from its corners and meets
+    Kawasaki, the pieces add up to the area 3.5 + 3 = 6.5."""
+    from fabkit.origamizer.crease_pattern import _signed_area, vertex_molecule
+
+    c = np.array([[0.0, 0.0], [4.0, 0.0], [3.5, 1.0], [2.0, 3.0], [0.5, 1.0]])
+    m = 0.5 * (c + np.roll(c, -1, axis=0))
+    _, valid = vertex_molecule(c, m, 1e-9)
+    assert not valid
+    pieces, valid = vertex_molecule(c, m, 1e-9, free=np.array([True, False, False, False, False]))
+    assert valid
+    assert sum(_signed_area(p) for p, _ in pieces) == pytest.approx(6.5, abs=1e-12)
+    assert all(_signed_area(p) > 0 for p, _ in pieces)
+    nodes, sums = _kawasaki_at_inner_nodes(pieces, c)
+    np.testing.assert_allclose(nodes, [[2.0, 1.4375]], atol=1e-9)
+    np.testing.assert_allclose(sums, 0.0, atol=1e-8)  # directions are rounded to 1e-9 rad
+    for q in nodes:  # a node of the diagram: equidistant from its two or more nearest corners
+        d = np.sort(np.linalg.norm(c - q, axis=1))
+        assert d[1] - d[0] < 1e-9
+    # every tuck side is met only at its midpoint: the ridge continues its tuck's axis
+    for s in (1, 2, 3, 4):
+        a, b = c[s], c[(s + 1) % 5]
+        on = [q for p, _ in pieces for q in p
+              if abs(np.cross(b - a, q - a)) < 1e-9 and np.linalg.norm(q - a) > 1e-9 and np.linalg.norm(q - b) > 1e-9]
+        np.testing.assert_allclose(on, np.repeat(m[s][None], len(on), axis=0), atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ALL)
