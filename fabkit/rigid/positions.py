@@ -167,7 +167,7 @@ def face_transforms(
     return R, t
 
 
-BATCH_FACES = 50_000
+BATCH_FACES = 8_000
 """Faces placed per pass of :func:`motion_positions` (states x faces)."""
 
 
@@ -178,7 +178,7 @@ def motion_positions(
 
     The same placement as :func:`face_transforms` and :func:`vertex_positions`, done for
     ``batch`` states at once: one pass over the tree's levels per batch, not per state
-    (default: about 50,000 faces per batch; on large sheets the work is the data's, not
+    (default: about 8,000 faces per batch; on large sheets the work is the data's, not
     the levels' loop, and one state at a time is as fast).
     """
     angles = np.asarray(fold_angles, dtype=np.float64).reshape(-1, cp.num_edges)
@@ -193,12 +193,27 @@ def motion_positions(
     f = np.where(tree.vertex_face >= 0, tree.vertex_face, tree.root)
     out = np.empty((len(angles), cp.num_vertices, 3))
     k = len(hinge_all)
+    plain = _plain_gauges(h)
+    if plain:  # Rodrigues about each hinge line: R = I + sin K + (1 - cos) K^2, t = p - R p
+        sign = np.where(tree.forward_order, 1.0, -1.0)  # backward crossings turn back
+        skew = np.zeros((k, 3, 3))
+        ax = h.axes[hinge_all]
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -ax[:, 2], ax[:, 1], -ax[:, 0]
+        skew -= np.transpose(skew, (0, 2, 1))
+        skew2 = skew @ skew
+        p = h.points[hinge_all][:, :, None]
+        skew_p, skew2_p = (skew @ p)[:, :, 0], (skew2 @ p)[:, :, 0]
     for start in range(0, len(angles), batch):
         part = angles[start : start + batch]
         n = len(part)
         a = np.where(var_of_hinge[None], part[:, edges], 0.0)  # (n, k) in tree order
-        r_x, t_x = _hinge_transforms(h, np.tile(hinge_all, n), a.ravel(), np.tile(tree.forward_order, n))
-        r_x, t_x = r_x.reshape(n, k, 3, 3), t_x.reshape(n, k, 3)
+        if plain:
+            sin, cos1 = np.sin(a * sign)[..., None], (1.0 - np.cos(a))[..., None]  # (n, k, 1)
+            r_x = np.eye(3) + sin[..., None] * skew + cos1[..., None] * skew2
+            t_x = -(sin * skew_p + cos1 * skew2_p)
+        else:
+            r_x, t_x = _hinge_transforms(h, np.tile(hinge_all, n), a.ravel(), np.tile(tree.forward_order, n))
+            r_x, t_x = r_x.reshape(n, k, 3, 3), t_x.reshape(n, k, 3)
         R = np.zeros((n, cp.num_faces, 3, 3))
         t = np.zeros((n, cp.num_faces, 3))
         R[:, tree.root] = np.eye(3)
