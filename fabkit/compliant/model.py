@@ -24,6 +24,10 @@ from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern
 
 CREASE, FACET = 0, 1
 
+THROUGH = np.pi + 1e-4
+"""Radians: the guard's spring holds a hinge from turning further than this (a face a
+little through its neighbour, so that a crease whose target is +-pi reaches it freely)."""
+
 
 @dataclass(frozen=True, eq=False)
 class BarHinge:
@@ -160,8 +164,9 @@ def _third_vertex(tris: NDArray, a: NDArray, b: NDArray) -> NDArray[np.int64]:
 @dataclass(frozen=True)
 class Load:
     """The hinge springs' rest angles (H,) radians: target x load fraction (0 for facets);
-    ``guard``: stiffness, in multiples of a crease's own, of a one-sided spring that
-    resists a crease with a target crossing flat to the wrong side (0: none); ``cap``: a
+    ``guard``: stiffness, in multiples of a hinge's own, of one-sided springs that
+    resist a crease with a target crossing flat to the wrong side and any hinge passing
+    +-pi (0: none); ``cap``: a
     fraction of the targets that no crease may pass, held by a one-sided spring of the
     same stiffness (None: no cap; the leading creases held where a fold snaps through)."""
 
@@ -174,7 +179,8 @@ def _hinge_terms(model: BarHinge, rho: NDArray, load: Load) -> tuple[float, NDAr
     """Hinge energy (N mm), moments dE/drho (H,) and stiffnesses d2E/drho2 (H,) at angles rho.
 
     Each hinge: ``K (rho - rest)^2 / 2``; a crease with a target also
-    ``guard K min(0, sign(target) rho)^2 / 2`` (zero on its own side of flat) and, with
+    ``guard K min(0, sign(target) rho)^2 / 2`` (zero on its own side of flat), every hinge
+    ``guard K max(0, |rho| - THROUGH)^2 / 2`` (a face through its neighbour) and, with
     a cap, ``guard K max(0, sign(target) rho - cap |target|)^2 / 2``.
     """
     kh = model.hinge_stiffness
@@ -188,6 +194,10 @@ def _hinge_terms(model: BarHinge, rho: NDArray, load: Load) -> tuple[float, NDAr
         e += 0.5 * float(np.sum(kg * wrong**2))
         moment = moment + kg * wrong * s
         stiff = kh + kg * (wrong < 0)
+        through = np.maximum(np.abs(rho) - THROUGH, 0.0)  # any hinge turned on through its other face
+        e += 0.5 * float(np.sum(kg * through**2))
+        moment = moment + kg * through * np.sign(rho)
+        stiff = stiff + kg * (through > 0)
         if load.cap is not None:
             over = np.maximum(s * rho - load.cap * np.abs(model.hinge_target), 0.0)  # 0 for facets
             e += 0.5 * float(np.sum(kg * over**2))

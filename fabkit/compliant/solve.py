@@ -4,23 +4,37 @@ The load goes from the flat sheet to ``percent`` in ``steps`` increments (frame
 percents are among them). At load lam every crease springs toward lam times its
 target and facets toward flat. ``percent`` means what it means for the rigid solver,
 the crease furthest along has reached p% of its target: at a frame the load is found
-by a secant iteration on lam (each evaluation a Newton solve warm started from the
-last) until the crease furthest along sits at p% (1e-10); between frames one solve at
-the load predicted from the last two steps does. A percent the model cannot reach
+by a safeguarded secant iteration on lam (the goal kept bracketed, each evaluation a
+Newton solve from the last state short of the goal) until the crease furthest along
+sits at p% (1e-10); between frames one solve at the load predicted from the last two
+steps does, to a looser decrement. A frame whose search fails is retried from the
+last step in two halves. Where the fold snaps through past a frame's percent (a
+bistable square twist jumps from ~85% to flat under a uniform load), the creases are
+held at the percent by a one-sided cap (``Load.cap``) under a load past the snap;
+when that fails too, the refusal names the jump. A percent the model cannot reach
 (the load capped at 125%) is refused, not written under a lesser state's name. The
-start of each step is extrapolated (Lagrange, in percent) from the last three states.
+start of each step is extrapolated (Lagrange, in percent) from the last three
+states, unless that turns a hinge more than a quarter turn.
 
 Each step is solved by Newton's method on the total energy: the sparse Hessian over
 the free coordinates, shifted by mu I when it is not positive definite enough for a
 descent direction (mu grows tenfold until it is), factorised by a sparse LU
 (``scipy.sparse.linalg.splu``, symmetric mode), and a backtracking (Armijo) line
-search that also keeps every hinge within a quarter turn per iteration, so the energy
-decreases at every iteration; it stops after a full step whose Newton decrement is at
-rounding level. Creases that end a step on the wrong side of flat are recorded
-(``StepRecord.flipped``). The flat start is a bifurcation: the first step
-starts from the flat sheet lifted by the crease signs (valleys up, mountains down: the
-least-squares out-of-plane field whose linearised fold angles are those of the first
-load), as the rigid solver starts along every crease's assignment.
+search that also keeps every hinge within a quarter turn per iteration and short of
+passing +-pi (through its other face), so the energy decreases at every iteration;
+it stops after a full step whose Newton decrement is at rounding level. Creases keep
+their signs: a one-sided spring ``SIGN_GUARD`` times a crease's own resists crossing
+flat (``Load.guard``); creases that end a step more than ``FLIP_TOLERANCE`` on the
+wrong side of flat are recorded (``StepRecord.flipped``). The flat start is a
+bifurcation: the first step starts from the flat sheet lifted by the crease signs
+(valleys up, mountains down: the least-squares out-of-plane field whose linearised
+fold angles are those of the first load), as the rigid solver starts along every
+crease's assignment.
+
+Measured (benchmarks/compliant.py): a sparse Cholesky (CHOLMOD, scikit-sparse) is
+faster per factorisation than this LU, but a predicted start's Hessian is often
+indefinite (compressed bars' geometric stiffness), so Cholesky needs a second
+factorisation there and was slower overall; the LU takes those directions as they are.
 """
 
 from __future__ import annotations
@@ -90,6 +104,10 @@ through its other face) is not used; the step starts from the last state."""
 SIGN_GUARD = 1e5
 """Default ``Newton.guard``: a crease on the wrong side of flat is held back by a spring this
 many times stiffer than its own (a one-sided quadratic penalty, :class:`~fabkit.compliant.model.Load`)."""
+
+TURN_SLACK = 0.1
+"""Radians: the line search takes no step that turns a hinge this far past +-pi (the guard's
+spring holds hinges at +-pi; this stops a solve that would spin one through)."""
 
 FLIP_TOLERANCE = 1e-3
 """Radians a crease may sit on the wrong side of flat before it counts as flipped."""
@@ -241,7 +259,7 @@ def _newton(
     while it < settings.max_iterations:
         it += 1
         allowed = max(_limits(model, reference), LIMIT_SLACK) if settings.keep_signs else np.inf
-        turn = np.maximum(np.abs(reference), np.pi + LIMIT_SLACK)  # no hinge turns on through its other face
+        turn = np.maximum(np.abs(reference), np.pi + TURN_SLACK)  # no hinge spins on through its other face
         chord = False
         d = None
         if chord_ok and factor.lu is not None:
@@ -394,7 +412,8 @@ def solve_steps(
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
         last = records[-1].percent if records else 0.0
-        if exact and abs(reached - goal) > 1e-6 and refinements < MAX_REFINEMENTS and p - last > 0.5 and not first:
+        retry = refinements < MAX_REFINEMENTS and p - last > 0.5 and lam < MAX_LOAD and not first
+        if exact and abs(reached - goal) > 1e-6 and retry:
             # the path turns too sharply for this step: go back and take it in two halves
             refinements += 1
             x, reference = before
@@ -517,7 +536,7 @@ def _load_for_percent(
         if miss > 0 and lam > low:
             low, below = lam, (x, reference)
         elif miss < 0 and lam < high:
-            high, passed = lam, reached
+            high, passed, above = lam, reached, (x, reference)
         if len(history) >= 2 and history[-1][0] != history[-2][0]:
             (l0, r0), (l1, r1) = history[-2], history[-1]
             slope = (r1 - r0) / (l1 - l0)
@@ -539,6 +558,7 @@ def _load_for_percent(
     held = min(HOLD_LOAD * high, MAX_LOAD)
     cap, rest = goal, np.clip(target * held, -np.pi, np.pi)
     x, reference = below
+    tried: list[tuple[float, float]] = []  # (cap, reached): the cap's correction is a secant
     for _ in range(HOLD_UPDATES):
         x, reference, it, es, converged = _newton(
             model, x, Load(rest, settings.guard, cap), reference, settings, scale, factor, False,
@@ -549,7 +569,15 @@ def _load_for_percent(
         if abs(goal - reached) <= tolerance and converged:
             return x, reference, held, reached, iterations, energies, None
         if converged:
-            cap -= reached - goal
-    x, reference = below  # report the state before the jump
+            tried.append((cap, reached))
+            slope = 1.0
+            if len(tried) >= 2 and tried[-1][0] != tried[-2][0]:
+                slope = (tried[-1][1] - tried[-2][1]) / (tried[-1][0] - tried[-2][0])
+            cap -= (reached - goal) / (slope if 0.05 < slope < 20.0 else 1.0)
+    if converged and abs(goal - reached) <= 1e-6:
+        return x, reference, held, reached, iterations, energies, None
+    x, reference = below  # report the state before the jump (or the one after, when nearer)
     reached = float((reference[creases] / target[creases]).max())
+    if abs(passed - goal) < abs(reached - goal):
+        (x, reference), reached, low = above, passed, high
     return x, reference, low, reached, iterations, energies, passed
