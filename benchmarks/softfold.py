@@ -185,7 +185,7 @@ def session_table(repeat: int) -> None:
             f"{'one sharpness':>15s} | {'first state':>11s}")
     print(head)
     print("-" * len(head))
-    worst = 0.0
+    worst = worst_cpu = 0.0
     for name, (pv, *_rest) in TABLE_1.items():
         fm, folder = tuned(lambda h, n=name: table_map(n, 1.0 if h is None else h), pv)
         t0 = time.perf_counter()
@@ -203,10 +203,12 @@ def session_table(repeat: int) -> None:
         sharpen = best_time(lambda k: session.set_sharpness(k0, soft[k % 2]), 2 * repeat)
         session.set_sharpness(k0, sharp[k0])
         worst = max(worst, one[0])
+        worst_cpu = max(worst_cpu, one[1])
         cell = lambda t: f"{1e3 * t[0]:6.1f} / {1e3 * t[1]:5.1f}"  # noqa: E731
         print(f"{name:16s} {session.folder.mesh.num_vertices:5d} | {cell(grab):>15s} {cell(one):>15s} {cell(every):>17s} "
               f"{cell(sharpen):>15s} | {1e3 * first:11.1f}")
-    print(f"slowest one-magnitude re-solve: {1e3 * worst:.1f} ms (aim: {1e3 * RESOLVE_AIM:g} ms, x{RESOLVE_AIM / worst:.2f})")
+    print(f"slowest one-magnitude re-solve: {1e3 * worst:.1f} ms wall, {1e3 * worst_cpu:.1f} ms CPU "
+          f"(aim: {1e3 * RESOLVE_AIM:g} ms; ratios x{RESOLVE_AIM / worst:.2f}, x{RESOLVE_AIM / worst_cpu:.2f})")
 
 
 FRAME_METHODS = {0: "tree", 1: "cg", 2: "refined", 3: "direct", 4: "multilevel"}
