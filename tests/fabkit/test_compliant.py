@@ -292,6 +292,50 @@ def test_square_base_at_100_percent_reaches_its_flat_folded_state() -> None:
     assert m.report["flipped_creases"] == []
 
 
+def test_waterbomb_tessellation_at_100_percent_reaches_its_flat_folded_state() -> None:
+    from fabkit.patterns import waterbomb
+    from fabkit.render import face_normals
+
+    cp = waterbomb(3, 3)
+    m = fold(cp, 100.0)
+    crease = np.isin(cp.edges_assignment, ["M", "V"])
+    np.testing.assert_allclose(m.edges_foldAngle[-1, crease], cp.edges_foldAngle[crease], atol=1e-3)
+    normals = face_normals(m.vertices_coords[-1], cp.faces_vertices)
+    np.testing.assert_allclose(np.abs(normals[:, 2]), 1.0, atol=1e-6)
+    assert m.faces_strain[-1].max() < 1e-6
+
+
+def test_sign_and_face_guards_match_finite_differences() -> None:
+    # one-sided springs: creases on the wrong side of flat, creases past a cap
+    cp = miura(2, 2)
+    model = bar_hinge(cp, Stiffness(), root_face(cp))
+    rng = np.random.default_rng(5)
+    x = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)]) + rng.normal(0, 2.0, (cp.num_vertices, 3))
+    ref = np.zeros(len(model.hinges))
+    plain, guarded = Load(model.hinge_target * 0.3), Load(model.hinge_target * 0.3, 1e3, 0.02)
+    from fabkit.compliant.model import unwrapped_angles
+
+    rho = unwrapped_angles(model, x, ref)
+    side = rho * np.sign(model.hinge_target)
+    assert (side < 0).any() and (side > 0.02 * np.abs(model.hinge_target)).any()  # both springs act here
+    wrong = np.minimum(side, 0.0)
+    over = np.maximum(side - 0.02 * np.abs(model.hinge_target), 0.0)
+    extra = 0.5e3 * float(np.sum(model.hinge_stiffness * (wrong**2 + over**2)))
+    assert energy(model, x, guarded, ref) == pytest.approx(energy(model, x, plain, ref) + extra, rel=1e-12)
+    e, g, hess = energy_parts(model, x, guarded, ref)
+    free = model.free_dofs
+    eps = 1e-6
+    for t in rng.choice(len(free), 6, replace=False):
+        d = np.zeros(3 * cp.num_vertices)
+        d[free[t]] = eps
+        d = d.reshape(-1, 3)
+        fd = (energy(model, x + d, guarded, ref) - energy(model, x - d, guarded, ref)) / (2 * eps)
+        assert g[t] == pytest.approx(fd, rel=1e-5, abs=1e-6)
+        _, gp, _ = energy_parts(model, x + d, guarded, ref, hessian=False)
+        _, gm, _ = energy_parts(model, x - d, guarded, ref, hessian=False)
+        np.testing.assert_allclose(hess[:, t].toarray().ravel(), (gp - gm) / (2 * eps), rtol=1e-4, atol=1e-3)
+
+
 def test_two_sheets_fold_separately_each_held_by_its_base_face() -> None:
     a = one_crease()
     v = np.vstack([a.vertices_coords, a.vertices_coords + [0.0, 3.0]])
