@@ -50,7 +50,8 @@ def _parts(x: NDArray[np.float64], hinges: NDArray[np.int64]):
 def fold_angles(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
     """Fold angles (H,) radians in (-pi, pi] of hinges (H, 4) at positions x (V, 3)."""
     r_ij, e, r_kl, m, n = _parts(x, hinges)
-    e_hat = e / np.linalg.norm(e, axis=1)[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):  # an axis of zero length (a trial step): nan
+        e_hat = e / np.linalg.norm(e, axis=1)[:, None]
     sin = np.einsum("ij,ij->i", _cross(m, n), e_hat)
     return np.arctan2(sin, -np.einsum("ij,ij->i", m, n))
 
