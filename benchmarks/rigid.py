@@ -5,7 +5,7 @@ its target, none prescribed) in a fresh subprocess, so that its peak resident me
 is its own. Printed per size: wall and CPU time, peak RSS, accepted steps, Newton
 iterations per step, time per Newton iteration, the time of one sparse factorisation of
 the same Gram system (the backend in use: CHOLMOD where scikit-sparse imports, else
-SuperLU) and their ratio, and the worst relative edge-length error of the final state.
+QDLDL, else SuperLU) and their ratio, and the worst relative edge-length error of the final state.
 Then the growth exponent of time in the number of creases (least-squares fit of log t
 against log n) and the figures of issue 16, each beside its aim:
 
@@ -21,7 +21,7 @@ The machine is shared: every time is the best of 3 (150 x 150: of 1), wall and C
 
     python benchmarks/rigid.py                 # 10, 40, 70, 150
     python benchmarks/rigid.py --sizes 10 40   # a subset
-    python benchmarks/rigid.py --backend superlu
+    python benchmarks/rigid.py --backend qdldl   # or cholmod, superlu
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def whole_command(size: int, backend: str, repeats: int = 3) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[10, 40, 70, 150])
-    parser.add_argument("--backend", choices=["auto", "cholmod", "superlu"], default="auto")
+    parser.add_argument("--backend", choices=["auto", "cholmod", "qdldl", "superlu"], default="auto")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # child process mode
     args = parser.parse_args(argv)
     if args.one is not None:
@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         t = np.log([r["cpu_s"] for r in rows])
         slope = float(np.polyfit(n, t, 1)[0])
         print(f"\nCPU time ~ creases^{slope:.2f} (least-squares fit over {len(rows)} sizes)")
-    print(f"\nbackend: {rows[0]['backend']} (scikit-sparse CHOLMOD where it imports, else SuperLU)")
+    print(f"\nbackend: {rows[0]['backend']} (scikit-sparse CHOLMOD where it imports, else QDLDL, else SuperLU)")
     print("issue 16 (each: ours, aim, ratio to the aim):")
     by_size = {r["size"]: r for r in rows}
     if 40 in by_size:

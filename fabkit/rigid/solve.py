@@ -12,7 +12,9 @@ The factorisation (:data:`BACKEND`) is CHOLMOD's simplicial LDL^T where scikit-s
 is installed: it forms the Gram matrix from ``C`` itself, and its AMD analysis is done
 once per linkage (the pattern of ``C`` is the same at every state), so a step pays only
 the numeric factorisation: 4-5x SuperLU's time on a 40 x 40 Miura-ori, 3x on 150 x 150.
-Otherwise SuperLU (minimum degree on ``A + A^T``, symmetric mode), always there.
+Without it QDLDL (LDL^T with AMD; a wheel, among fabkit's dependencies) is nearly as fast
+(a 40 x 40 fold 0.34 s against CHOLMOD's 0.27 s and SuperLU's 0.62 s); SuperLU (minimum
+degree on ``A + A^T``, symmetric mode) is the last resort, always there.
 
 A motion step factorises once, at its predicted point. The corrector's later
 iterations use the exact Jacobian of the current point, solved by conjugate
@@ -57,33 +59,42 @@ JACOBIAN_AHEAD = 1e2
 BACKEND = os.environ.get("FABKIT_RIGID_BACKEND", "auto")
 """Sparse factorisation of the Gram matrix: ``"cholmod"`` (SuiteSparse CHOLMOD through
 scikit-sparse: simplicial LDL^T, its fill-reducing analysis done once per sparsity pattern
-and reused), ``"superlu"`` (scipy's SuperLU in symmetric mode, the fallback, always there),
-or ``"auto"`` (default; environment ``FABKIT_RIGID_BACKEND``): CHOLMOD where scikit-sparse
-imports, else SuperLU."""
+and reused), ``"qdldl"`` (QDLDL's LDL^T with AMD, a wheel among fabkit's dependencies:
+about CHOLMOD's speed, its analysis redone per factorisation), ``"superlu"`` (scipy's
+SuperLU in symmetric mode, 2-5x slower) or ``"auto"`` (default; environment
+``FABKIT_RIGID_BACKEND``): the first of these that imports."""
+
+BACKENDS = ("cholmod", "qdldl", "superlu")
 
 
 def backend() -> str:
-    """The factorisation in use: ``"cholmod"`` or ``"superlu"`` (see :data:`BACKEND`)."""
-    if BACKEND == "superlu":
-        return "superlu"
-    if _cholmod_module() is None:
-        if BACKEND == "cholmod":
-            raise RuntimeError("BACKEND is 'cholmod' but scikit-sparse (sksparse.cholmod) does not import")
-        return "superlu"
-    return "cholmod"
+    """The factorisation in use: ``"cholmod"``, ``"qdldl"`` or ``"superlu"`` (see :data:`BACKEND`)."""
+    if BACKEND not in BACKENDS + ("auto",):
+        raise RuntimeError(f"BACKEND is {BACKEND!r}; use one of auto, {', '.join(BACKENDS)}")
+    for name in BACKENDS if BACKEND == "auto" else (BACKEND,):
+        if name == "superlu" or _module(name) is not None:
+            return name
+    raise RuntimeError(f"BACKEND is {BACKEND!r} but it does not import (scikit-sparse for cholmod)")
 
 
-_CHOLMOD: list = []  # [module or None], imported on first use
+_MODULES: dict = {}  # backend name -> module or None, imported on first use
+
+
+def _module(name: str):
+    if name not in _MODULES:
+        try:
+            if name == "cholmod":
+                from sksparse import cholmod as module
+            else:
+                import qdldl as module
+        except Exception:  # noqa: BLE001 - absent, or built against another numpy (ValueError)
+            module = None
+        _MODULES[name] = module
+    return _MODULES[name]
 
 
 def _cholmod_module():
-    if not _CHOLMOD:
-        try:
-            from sksparse import cholmod
-        except Exception:  # noqa: BLE001 - absent, or built against another numpy (ValueError)
-            cholmod = None
-        _CHOLMOD.append(cholmod)
-    return _CHOLMOD[0]
+    return _module("cholmod")
 
 
 _ANALYSES: dict = {}  # CHOLMOD symbolic factors by sparsity pattern (a few motions' worth)
@@ -115,10 +126,12 @@ def factorise_gram(jacobian: sp.csr_matrix, normal: bool, eps: float, transposed
     ``J J^T + eps I``, by :func:`backend`.
 
     CHOLMOD forms the product itself from ``J``, whose pattern is the same at every state of
-    a linkage, so its fill-reducing analysis (AMD) is done once and reused; SuperLU (also when
-    CHOLMOD refuses the matrix) factors the Gram matrix that scipy forms.
+    a linkage, so its fill-reducing analysis (AMD) is done once and reused; QDLDL (its upper
+    triangle) and SuperLU (also when the others refuse the matrix) factor the Gram matrix
+    that scipy forms.
     """
-    if backend() == "cholmod":
+    name = backend()
+    if name == "cholmod":
         if normal:  # the transpose of a CSR is a CSC view (given, or made here)
             a = jacobian.T if transposed is None else transposed
         else:
@@ -127,11 +140,18 @@ def factorise_gram(jacobian: sp.csr_matrix, normal: bool, eps: float, transposed
             return _Cholmod(a if isinstance(a, sp.csc_matrix) else sp.csc_matrix(a), eps)
         except Exception:  # noqa: BLE001 - CholmodError (not positive definite): SuperLU decides
             pass
+    gram = (jacobian.T @ jacobian) if normal else (jacobian @ jacobian.T)
+    matrix = gram + eps * sp.identity(gram.shape[0], format="csr")
+    if name == "qdldl":
+        try:
+            return _module("qdldl").Solver(sp.triu(matrix, format="csc"), upper=True)
+        except Exception:  # noqa: BLE001 - a zero pivot: SuperLU decides
+            pass
     import scipy.sparse.linalg as spla
 
-    gram = (jacobian.T @ jacobian) if normal else (jacobian @ jacobian.T)
-    matrix = (gram + eps * sp.identity(gram.shape[0], format="csr")).tocsc()
-    return spla.splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    return spla.splu(
+        matrix.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+    )
 
 
 class GramSolver:

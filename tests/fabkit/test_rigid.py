@@ -493,10 +493,11 @@ def _backends():
     from fabkit.rigid import solve
 
     names = ["superlu"]
-    if solve._cholmod_module() is not None:
-        names.append("cholmod")
-    else:
-        names.append(pytest.param("cholmod", marks=pytest.mark.skip(reason="scikit-sparse (CHOLMOD) is not installed")))
+    for name, package in (("qdldl", "qdldl"), ("cholmod", "scikit-sparse (CHOLMOD)")):
+        if solve._module(name) is not None:
+            names.append(name)
+        else:
+            names.append(pytest.param(name, marks=pytest.mark.skip(reason=f"{package} is not installed")))
     return names
 
 
