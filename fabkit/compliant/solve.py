@@ -136,9 +136,9 @@ class Newton:
     guard: float = SIGN_GUARD
     """Stiffness (times a crease's) of the one-sided spring against a crease crossing flat."""
     keep_signs: bool = False
-    """Line search refuses steps that flip a crease or pass +-pi (an active limit). Off by
-    default: on the square twist and waterbomb tessellation it stalls the fold (refused
-    below 90%) where without it they reach 90% with flipped creases, reported."""
+    """Line search refuses steps that flip a crease or pass +-pi (a hard limit). Off by
+    default: it stalls the square twist and the waterbomb tessellation below 90%; the
+    guard's one-sided springs keep the signs there instead (no crease flipped)."""
 
 
 class Factor:
