@@ -139,3 +139,18 @@ def test_miura_plies_nest_as_lattices_with_their_ids_inside(tmp_path):
                     engraved.add(path.owner)
     assert engraved == set(outline)  # every part carries its id (its panel's label) on its own outline
     assert {p.panel for p in parts} == set(range(cp.num_faces))
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_non_convex_congruent_parts_stay_apart_and_pack_no_worse(seed):
+    # a random star (several convex pieces), 70 copies turned and moved at random
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0, 2 * np.pi, int(rng.integers(5, 9))))
+    r = rng.uniform(10, 35, len(t))
+    base = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    assert shapely.Polygon(base).is_valid and len(convex_pieces(shapely.Polygon(base))) > 1
+    polys = [shapely.Polygon(base @ rotation(rng.uniform(0, 360)).T + rng.uniform(-50, 50, 2)) for _ in range(70)]
+    lat, _ = nest(polys, (400, 300), spacing=2, margin=4)
+    one, _ = nest(polys, (400, 300), spacing=2, margin=4, lattice=False)
+    _independent_check(polys, lat, (400, 300), 2, 4)
+    assert sum(p.sheet == 0 for p in lat) >= sum(p.sheet == 0 for p in one)
