@@ -363,6 +363,7 @@ def fold_command(
     model: str = typer.Option("rigid", "--model", help="rigid (Tachi), compliant (bar and hinge: facets may stretch and bend a little) or auto (rigid when a rigid motion exists, else compliant)."),
     material: str = typer.Option("paper", "--material", "-m", help="Compliant model's stiffness preset: paper, cardboard or plywood."),
     steps: int = typer.Option(20, "--steps", help="Compliant model: load steps from flat to P% (frame percents are added)."),
+    facet_stiffness: Optional[float] = typer.Option(None, "--facet-stiffness", help="Compliant model: panel bending stiffness, N mm/rad per mm [default: the material's; paper 1, creases 0.01]."),
     report: Optional[Path] = typer.Option(None, "--report", help="JSON: model, per-face strain, per-crease angle error, energy and Newton iterations per load step."),
     tol: Optional[float] = _tol_option(),
 ) -> None:
@@ -392,7 +393,7 @@ def fold_command(
     drive_edges = _parse_indices(drive, "--drive")
     motion, used, why = fold_by_model(
         cp, percent=percent, frames=frames, model=model, drive=drive_edges, rigid_facets=rigid_facets,
-        material=material, steps=steps,
+        material=material, steps=steps, facet_stiffness=facet_stiffness,
     )
     write(output, motion)
     if report is not None:
@@ -416,7 +417,7 @@ def fold_command(
 
 def fold_by_model(
     cp: Any, *, percent: float, frames: int, model: str = "rigid", drive: Optional[list[int]] = None,
-    rigid_facets: bool = False, material: str = "paper", steps: int = 20,
+    rigid_facets: bool = False, material: str = "paper", steps: int = 20, facet_stiffness: Optional[float] = None,
 ) -> tuple[Any, str, str]:
     """Fold as ``fabkit fold --model`` does: ``(motion, model used, why)``; ``why`` says why
     ``auto`` fell back to the compliant model ("" otherwise). Shows progress on a terminal."""
@@ -440,7 +441,7 @@ def fold_by_model(
         with _progress("folding (compliant)", total=percent) as bar:
             motion = fold_compliant(
                 cp, percent=percent, frames=frames, drive=drive, rigid_facets=rigid_facets, progress=bar,
-                stiffness=preset(material), steps=steps,
+                stiffness=preset(material).with_(facet=facet_stiffness), steps=steps,
             )
     return motion, used, why
 

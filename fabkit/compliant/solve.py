@@ -437,7 +437,7 @@ def solve_steps(
                 f"with every crease loaded to {100 * lam:.4g}% of its target: its facets would have to bend "
                 f"or stretch more than the creases can make them (facet bending {_facet_ratio(model):.3g} times "
                 "as stiff as a crease; crossing straight lines, an eggbox, cannot fold from flat at all); try "
-                "softer facets (Stiffness(facet=...)), the rigid model or a folded start"
+                "softer facets (--facet-stiffness, Stiffness(facet=...)), the rigid model or a folded start"
             )
         ratio = lam / max(reached, 1e-300)
         loads_seen = loads_seen[-1:] + [(reached, lam)]
