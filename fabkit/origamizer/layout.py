@@ -34,6 +34,10 @@ from fabkit.origamizer.mesh import HalfEdges, Surface
 THETA_MARGIN = np.radians(0.5)
 """Margin (radians) of the strict angle inequalities |theta| < pi and Theta < pi."""
 GABRIEL_MARGIN = 1e-3
+SQP_RINGS = 2
+"""Rings of unknowns around the violated molecules that the Gabriel refinement moves."""
+AREA_WEIGHT = 1e-3
+"""Price of tuck area against Gabriel violation in the refinement (both per unit length squared)."""
 """Margin of the molecules' Gabriel condition (c_k - c_j).(c_{k+1} - c_j) >= margin |c_{k+1} - c_k|^2."""
 
 
@@ -527,36 +531,51 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
     def merit(y):
         return float(np.maximum(0.0, -violation(y)).sum())
 
+    # tuck area per unit width (as solve_w's phase 2): a small price on widening
+    area = np.concatenate([ell * np.cos(0.5 * theta[:n_int]), np.full(rings.num_vars - n_int, 0.5 * float(ell.mean()))])
     rho = 0.2 * L
     cur = merit(y)
-    A_free = A[:, free].tocsr()
+    tv = rings.vertex[k]  # the molecule of every triple
+    is_free = np.zeros(rings.num_vars, dtype=bool)
+    is_free[free] = True
     it = 0
     for it in range(1, iterations + 1):
         if cur <= 1e-14 * L * L:
             break
         ax, ay, bx, by, sx, sy = parts(y)
         g = ax * bx + ay * by - GABRIEL_MARGIN * (sx * sx + sy * sy)
+        # only the widths within SQP_RINGS rings of the violated molecules move, and only the
+        # molecules those widths touch are linearised
+        near_v = np.unique(tv[g < 0])
+        for _ in range(SQP_RINGS):
+            near_v = np.unique(rings.vertex[np.isin(rings.gap_var, rings.gap_var[np.isin(rings.vertex, near_v)])])
+        cols = np.unique(rings.gap_var[np.isin(rings.vertex, near_v)])
+        cols = cols[is_free[cols]]
+        touched = np.unique(rings.vertex[np.isin(rings.gap_var, cols)])
         J = (sp.diags(bx) @ Dk + sp.diags(by) @ Ek + sp.diags(ax) @ Dk1 + sp.diags(ay) @ Ek1
-             - 2 * GABRIEL_MARGIN * (sp.diags(sx) @ Sx + sp.diags(sy) @ Sy)).tocsr()[:, free]
-        near = np.flatnonzero(g < 4 * rho * np.abs(J).sum(axis=1).A1 + 1e-12 * L * L)
+             - 2 * GABRIEL_MARGIN * (sp.diags(sx) @ Sx + sp.diags(sy) @ Sy)).tocsr()[:, cols]
+        near = np.flatnonzero(np.isin(tv, touched) & (g < 4 * rho * np.abs(J).sum(axis=1).A1 + 1e-12 * L * L))
         q = len(near)
-        nf = len(free)
+        nf = len(cols)
+        A_loc = A[:, cols].tocsr()
+        A_loc = A_loc[np.flatnonzero(np.diff(A_loc.indptr))]
         # variables: dy (nf), s (q) >= 0;  -J dy - s <= g;  A dy = 0
-        c = np.concatenate([np.zeros(nf), np.full(q, 1.0 / (L * L))])
+        c = np.concatenate([AREA_WEIGHT * area[cols], np.full(q, 1.0)]) / (L * L)
         A_ub = sp.hstack([-J[near], -sp.identity(q, format="csr")]).tocsr()
-        A_eq = sp.hstack([A_free, sp.csr_matrix((A.shape[0], q))]).tocsr()
-        lo_d = np.maximum(lo[free] - y[free], -rho)
-        hi_d = np.minimum(hi[free] - y[free], rho)
+        A_eq = sp.hstack([A_loc, sp.csr_matrix((A_loc.shape[0], q))]).tocsr()
+        lo_d = np.maximum(lo[cols] - y[cols], -rho)
+        hi_d = np.minimum(hi[cols] - y[cols], rho)
         bounds = np.column_stack([np.concatenate([np.minimum(lo_d, 0.0), np.zeros(q)]),
                                   np.concatenate([np.maximum(hi_d, 0.0), np.full(q, np.inf)])])
-        res = linprog(c, A_ub=A_ub, b_ub=g[near], A_eq=A_eq, b_eq=np.zeros(A.shape[0]), bounds=bounds,
-                      method="highs")
+        res = linprog(c, A_ub=A_ub, b_ub=g[near], A_eq=A_eq, b_eq=np.zeros(A_loc.shape[0]), bounds=bounds,
+                      method="highs-ipm")  # interior point: 3-4x faster than simplex here
         if res.status != 0:
             break
         trial = y.copy()
-        trial[free] += res.x[:nf]
+        trial[cols] += res.x[:nf]
         new = merit(trial)
-        if res.fun * L * L >= 0.99 * cur:
+        lin = float(res.x[nf:].sum()) + float(np.maximum(0.0, -g[np.setdiff1d(np.arange(len(g)), near)]).sum())
+        if lin >= 0.99 * cur:
             if new < cur:
                 y, cur = trial, new
             break  # a stationary point of the violation: these tuck angles allow no better
@@ -570,6 +589,7 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
     info["sqp_iterations"] = it
     info["gabriel_violations"] = int((violation(y) < -1e-12 * L * L).sum())
     return y, info
+
 
 def _edge_ends(rings: Rings) -> NDArray[np.int64]:
     """(E_int, 2) vertices (a, b) of each interior edge variable."""
