@@ -3,7 +3,9 @@
 Models: a spherical cap (``dome``) and a face-like height field (``mask``), triangulated
 height fields of 2 n^2 triangles. Prints, per model, the wall and CPU time of the layout
 (theta and w, LPs included) and of the crease pattern, best of ``--repeat``, beside the
-aim, and the efficiency (surface area / paper area) beside the aim. Run:
+aim, the efficiency (surface area / paper area) beside the aim, and the vertex-tucking
+molecules without a valid crease layout (aim 0) and the molecule vertices failing Kawasaki
+(aim 0). Run:
 
     .venv/bin/python benchmarks/origamizer.py [--repeat 3] [--sizes 7,22,71]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from fabkit import checks
 from fabkit.origamizer import mesh, shapes
 from fabkit.origamizer.crease_pattern import build_sheet
 from fabkit.origamizer.layout import layout
@@ -41,7 +44,7 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [int(t) for t in args.sizes.split(",")]
     print(f"{'model':<10}{'faces':>7}{'layout s (cpu)':>18}{'cp s (cpu)':>16}{'total/aim':>11}"
-          f"{'efficiency':>12}{'eff/aim':>9}{'invalid molecules':>19}")
+          f"{'efficiency':>12}{'eff/aim':>9}{'invalid molecules':>19}{'Kawasaki fails':>16}")
     for name, make in (("dome", shapes.dome), ("mask", shapes.mask)):
         for n in sizes:
             surface, _ = mesh.prepare(make(n))
@@ -51,11 +54,13 @@ def main() -> None:
             aim = AIM_SECONDS_PER_1000_FACES * surface.num_faces / 1000
             eff = surface.area() / sheet.report["area_paper"]
             rep = sheet.report
+            mol = set(sheet.molecule_vertices.tolist())
+            kaw = len(set(checks.kawasaki(sheet.cp).failing.tolist()) & mol)
             print(f"{name:<10}{surface.num_faces:>7}{t_lay:>9.2f} ({c_lay:>5.2f}){t_cp:>9.2f} ({c_cp:>5.2f})"
                   f"{(t_lay + t_cp) / aim:>11.2f}{eff:>12.3f}{eff / AIM_EFFICIENCY:>9.2f}"
-                  f"{rep['fallback_molecules']:>10} / {rep['vertex_molecules']:<6}", flush=True)
+                  f"{rep['fallback_molecules']:>10} / {rep['vertex_molecules']:<6}{kaw:>8} / {len(mol):<6}", flush=True)
     print(f"aims: {AIM_SECONDS_PER_1000_FACES:g} s wall per 1,000 faces (layout + crease pattern); "
-          f"efficiency >= {AIM_EFFICIENCY:g}; wall time best of {args.repeat} (1 above 2,000 faces)")
+          f"efficiency >= {AIM_EFFICIENCY:g}; invalid molecules and Kawasaki fails 0; wall time best of {args.repeat} (1 above 2,000 faces)")
 
 
 if __name__ == "__main__":
