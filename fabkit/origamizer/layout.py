@@ -34,7 +34,7 @@ from fabkit.origamizer.mesh import HalfEdges, Surface
 THETA_MARGIN = np.radians(0.5)
 """Margin (radians) of the strict angle inequalities |theta| < pi and Theta < pi."""
 GABRIEL_MARGIN = 1e-3
-SQP_RINGS = 3
+SQP_RINGS = 2
 """Rings of unknowns around the violated molecules that the Gabriel refinement moves."""
 AREA_WEIGHT = 1e-3
 """Price of tuck area against Gabriel violation in the refinement (both per unit length squared)."""
