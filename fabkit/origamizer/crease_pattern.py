@@ -13,8 +13,13 @@ the corner copies inside it (ridges, from every m along the side's perpendicular
 bisector, through circumcentres of the Delaunay triangles of the corners) and the
 fan creases from every Voronoi vertex to its corners. Kawasaki holds at every Voronoi
 vertex (sectors come in equal pairs about each ridge) and at every m (axis and ridge
-are one straight line) when the Voronoi vertices lie inside the polygon; a molecule
-where they do not is drawn as a fan from its centroid and counted (``fallback_molecules``).
+are one straight line) when the Voronoi vertices lie inside the polygon. Else the
+Voronoi cells of the corners are clipped to the polygon and fanned from their corners:
+valid when every tuck side meets the diagram only at its midpoint (the Gabriel
+condition: no corner in the disk on a tuck side as diameter, which the layout's
+refinement aims for), while the paper's boundary side (the outside gap of a boundary
+vertex) may be crossed anywhere. A molecule with none of these valid is drawn as a fan
+from its centroid and counted (``fallback_molecules``).
 
 Assignment (front = the surface's front, sheet seen from +z): legs M, fold angle
 -(pi/2 - rho/2) with rho the surface's signed fold angle at the edge; axes and ridges V

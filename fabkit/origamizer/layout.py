@@ -16,6 +16,12 @@ convex paper theta(i, o) >= pi, 0 <= Theta < pi, w >= 0 at both ends of a tuck) 
 imposed inside the solution space by a linear program (HiGHS, scipy.optimize.linprog):
 theta nearest the minimum-norm one in L1, w of least tuck area after a widest-margin
 phase; the result is projected back onto C x = b to machine precision.
+
+Then the widths are refined so that every vertex-tucking molecule gets a valid
+(flat-foldable) Voronoi crease layout: the Gabriel condition of its tuck sides,
+quadratic in w, by a sequential LP inside the closure's solution space (see
+``gabriel_refine``); the tuck angles stay fixed (not enforced: the lecture's phi
+conditions on theta, edge splitting).
 """
 
 from __future__ import annotations
