@@ -432,7 +432,11 @@ def fold_by_model(
             used = "rigid"
         except NotRigidlyFoldable as err:
             if model == "rigid":
-                raise
+                raise NotRigidlyFoldable(
+                    f"{err}; try --model auto (compliant: facets may bend, and it says how much), "
+                    "or fabkit freeform --fix for a drawing whose coordinates were rounded",
+                    percent=err.percent, vertex=err.vertex,
+                ) from err
             used, why = "compliant", f" (no rigid motion: {err})"
     if used == "compliant":
         from fabkit.compliant import fold as fold_compliant

@@ -202,3 +202,17 @@ def test_panels_and_cut_commands(tmp_path):
     r = fabkit("cut", cp, "-p", 60, "--sheet", "30x20", "-o", tmp_path / "small" / "job.dxf")
     assert_one_line_error(r, "does not fit the 30 x 20 mm sheet")
     assert not (tmp_path / "small").exists() or not any((tmp_path / "small").iterdir())
+
+
+def test_rigid_refusal_says_what_to_try_next(tmp_path):
+    """A crane has no rigid motion: the rigid fold refuses in one line naming --model auto, and
+    auto folds it compliantly, saying which model it used."""
+    crane = DATA / "corpus" / "origami_simulator" / "crane.svg"
+    out = tmp_path / "crane.fold"
+    result = fabkit("fold", crane, "--percent", "30", "-o", out)
+    assert_one_line_error(result, "no rigid motion continues")
+    assert "try --model auto" in result.stderr
+    assert not out.exists()
+    result = fabkit("fold", crane, "--percent", "30", "--model", "auto", "-o", out)
+    assert result.returncode == 0, result.stderr
+    assert "compliant model" in result.stdout and out.exists()
