@@ -650,18 +650,44 @@ def _validate_graph(coords: NDArray, edges: NDArray) -> None:
         dup = np.flatnonzero(np.isin(keys, uniq[counts > 1]))
         raise InvalidPattern(f"edges {index_list(dup)} are duplicates of one another", edges=dup)
     if n_v > 1:
-        from scipy.spatial import cKDTree
-
         extent = float(np.ptp(coords, axis=0).max())
-        tol = 1e-9 * max(extent, 1.0)
-        pairs = cKDTree(coords).query_pairs(tol, output_type="ndarray")
-        if len(pairs):
-            i, j = pairs[0]
+        pair = coincident_pair(coords, 1e-9 * max(extent, 1.0))
+        if pair is not None:
+            i, j = pair
             raise InvalidPattern(
                 f"vertices {int(i)} and {int(j)} coincide at ({coords[i, 0]:g}, {coords[i, 1]:g})",
                 vertices=(int(i), int(j)),
             )
     _check_crossings(coords, edges)
+
+
+def coincident_pair(coords: NDArray, tol: float) -> tuple[int, int] | None:
+    """The first pair ``(i, j)``, i < j, of points (V, 2) at most ``tol`` apart, or None.
+
+    Points are binned on a grid of cell ``tol``: a close pair lies in one cell or in two
+    neighbouring ones, so only points whose cell or a neighbour's holds another point are
+    measured (in a valid pattern, none). Exact, without a spatial tree (scipy.spatial costs
+    more to import than a pattern costs to check).
+    """
+    pts = np.asarray(coords, dtype=np.float64)
+    cells = np.floor((pts - pts.min(axis=0)) / tol).astype(np.int64) + 1
+    span = int(cells[:, 1].max()) + 2
+    key = cells[:, 0] * span + cells[:, 1]
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    best: tuple[int, int] | None = None
+    for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
+        target = key + (dx * span + dy)
+        lo = np.searchsorted(sorted_key, target, "left")
+        hi = np.searchsorted(sorted_key, target, "right")
+        for i in np.flatnonzero(hi - lo > (1 if dx == dy == 0 else 0)):
+            js = order[lo[i]:hi[i]]
+            js = js[js != i]
+            close = js[np.hypot(*(pts[js] - pts[i]).T) <= tol]
+            for j in close:
+                pair = (int(min(i, j)), int(max(i, j)))
+                best = pair if best is None or pair < best else best
+    return best
 
 
 def _check_crossings(coords: NDArray, edges: NDArray) -> None:

@@ -204,3 +204,26 @@ def test_vertex_fans_sector_angles_sum_to_full_turn():
     fans = vertex_fans(sheet.vertices_coords, sheet.edges_vertices)
     sums = np.add.reduceat(fans.sector_angles, fans.offsets[:-1])
     np.testing.assert_allclose(sums, 2 * np.pi)
+
+
+def test_coincident_pair_matches_a_kd_tree():
+    """The grid check finds the same first close pair as scipy's KD-tree, on random point sets
+    with planted near copies just inside and just outside the tolerance, at scales 1e-3..1e9."""
+    from scipy.spatial import cKDTree
+
+    from fabkit.model import coincident_pair
+
+    assert coincident_pair(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1e-10]]), 1e-9) == (1, 2)
+    assert coincident_pair(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2e-9]]), 1e-9) is None
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        n = int(rng.integers(2, 40))
+        pts = rng.random((n, 2)) * rng.choice([1e-3, 1.0, 1e3, 1e9])
+        tol = rng.choice([1e-12, 1e-9, 1e-3, 0.05, 0.3]) * np.ptp(pts, axis=0).max()
+        for _ in range(int(rng.integers(0, 3))):
+            a, b = rng.integers(0, n, 2)
+            d = rng.normal(size=2)
+            pts[b] = pts[a] + d / np.linalg.norm(d) * tol * rng.choice([0.0, 0.5, 0.999999, 1.000001, 1.5])
+        pairs = cKDTree(pts).query_pairs(tol, output_type="ndarray")
+        expected = min(map(tuple, np.sort(pairs, axis=1).tolist())) if len(pairs) else None
+        assert coincident_pair(pts, tol) == expected
