@@ -56,7 +56,6 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from fabkit.errors import InputError, InvalidPattern, index_list
 from fabkit.model import ASSIGNMENTS, default_fold_angles
@@ -240,6 +239,13 @@ def snap_points(
     return points[label_first[order]], rank[labels[inverse.ravel()]]
 
 
+def _kdtree(points: NDArray[np.float64]) -> Any:
+    """scipy's cKDTree of ``points`` (N, 2), imported on first use: reading a FOLD file needs none."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points)
+
+
 def _cluster_labels(points: NDArray[np.float64], tolerance: float) -> NDArray[np.int64]:
     """Cluster labels (N,) of distinct points: closer than ``tolerance`` is one point.
 
@@ -250,7 +256,7 @@ def _cluster_labels(points: NDArray[np.float64], tolerance: float) -> NDArray[np
     unclaimed points within ``tolerance``.
     """
     n = len(points)
-    pairs = cKDTree(points).query_pairs(tolerance, output_type="ndarray")
+    pairs = _kdtree(points).query_pairs(tolerance, output_type="ndarray")
     if len(pairs) == 0:
         return np.arange(n, dtype=np.int64)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
@@ -263,7 +269,7 @@ def _cluster_labels(points: NDArray[np.float64], tolerance: float) -> NDArray[np
     next_label = int(labels.max()) + 1
     for chain in np.flatnonzero(reach > tolerance):
         members = np.flatnonzero(labels == chain)
-        near = cKDTree(points[members]).query_ball_point(points[members], tolerance)
+        near = _kdtree(points[members]).query_ball_point(points[members], tolerance)
         claimed = np.zeros(len(members), dtype=bool)
         for k in np.lexsort((members, -degree[members])):
             if claimed[k]:
@@ -532,7 +538,7 @@ def _add_points(
     new vertex shared by the new points clustered within ``tol``."""
     if len(points) == 0:
         return vertices, np.zeros(0, dtype=np.int64)
-    dist, nearest = cKDTree(vertices).query(points, distance_upper_bound=tol)
+    dist, nearest = _kdtree(vertices).query(points, distance_upper_bound=tol)
     found = np.isfinite(dist)
     out = np.where(found, nearest, -1).astype(np.int64)
     fresh = np.flatnonzero(~found)
@@ -727,7 +733,7 @@ def snap_changed_the_drawing(report: Mapping[str, Any]) -> bool:
 
 def _snap_report(segs: NDArray[np.float64], graph: Planarized, dropped_facets: int) -> dict[str, Any]:
     ends = np.unique(segs.reshape(-1, 2), axis=0)
-    moves = cKDTree(graph.vertices).query(ends)[0] if len(graph.vertices) else np.zeros(0)
+    moves = _kdtree(graph.vertices).query(ends)[0] if len(graph.vertices) else np.zeros(0)
     kept = np.zeros(len(segs), dtype=bool)
     kept[graph.stroke_of_edge] = True
     short = np.hypot(*(segs[:, 1] - segs[:, 0]).T) <= 2 * graph.tolerance
@@ -854,7 +860,7 @@ def _nearest_features(
         chosen = first[better]
         best[k[chosen]], index[k[chosen]], is_edge[k[chosen]] = dist[chosen], feature[chosen], edge
 
-    pairs = cKDTree(v[vertex_ids]).sparse_distance_matrix(cKDTree(v), radius, output_type="ndarray")
+    pairs = _kdtree(v[vertex_ids]).sparse_distance_matrix(_kdtree(v), radius, output_type="ndarray")
     k, j = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     keep = apart(vertex_ids[k], j)
     keep_nearest(k[keep], pairs["v"][keep], j[keep], False)
