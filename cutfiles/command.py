@@ -11,8 +11,6 @@ import os
 import re
 from typing import Iterator, Union
 
-import numpy as np
-
 from fabkit.errors import InputError
 
 PathLike = Union[str, os.PathLike]
@@ -61,11 +59,9 @@ def cut_command(
     from cutfiles.writers import output_base, output_paths, write_cut_files
     from fabkit.io.atomic import distinct_outputs
     from fabkit.io import read
-    from thick_panels.panels import PANEL_TOLERANCE_MM
+    from thick_panels.command import panel_tol_mm
 
-    tol_mm = PANEL_TOLERANCE_MM if panel_tol is None else float(panel_tol)
-    if not (np.isfinite(tol_mm) and tol_mm >= 0):
-        raise InputError(f"must be a non-negative number of mm, got {tol_mm:g}", where="--panel-tol")
+    tol_mm = panel_tol_mm(panel_tol)
     mat = get_material(material, materials_file, thickness=thickness)
     size = parse_sheet(sheet) if isinstance(sheet, str) else tuple(map(float, sheet))
     style = style or mat.style

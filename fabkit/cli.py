@@ -98,6 +98,11 @@ def _checked_frames(frames: int, vertices: int | None = None) -> None:
         limits.FRAME_COORDINATES.check(frames * vertices, what=f"--frames {frames} x {vertices} vertices")
 
 
+def _checked_model(model: str) -> None:
+    if model not in ("rigid", "compliant", "auto"):
+        raise InputError(f"must be rigid, compliant or auto, got {model!r}", where="--model")
+
+
 def _echo_err(message: str) -> None:
     typer.echo(f"fabkit: error: {message}", err=True)
 
@@ -377,22 +382,18 @@ def fold_command(
     """
     if not 0.0 < percent <= 100.0:
         raise InputError(f"--percent must be in (0, 100], got {percent:g}")
-    if model not in ("rigid", "compliant", "auto"):
-        raise InputError(f"must be rigid, compliant or auto, got {model!r}", where="--model")
+    _checked_model(model)
     if steps < 1:
         raise InputError(f"must be at least 1, got {steps}", where="--steps")
     _checked_frames(frames)
-    from fabkit import limits
     from fabkit.io import read_crease_pattern, write
     from fabkit.io.atomic import atomic_open, distinct_outputs
 
     distinct_outputs({"-o": output, "--report": report})
     cp = read_crease_pattern(source, tolerance=_checked_tol(tol))
-    limits.FOLD_VERTICES.check(cp.num_vertices, where=str(source), what="vertex count for folding")
-    _checked_frames(frames, cp.num_vertices)
     drive_edges = _parse_indices(drive, "--drive")
     motion, used, why = fold_by_model(
-        cp, percent=percent, frames=frames, model=model, drive=drive_edges, rigid_facets=rigid_facets,
+        cp, where=str(source), percent=percent, frames=frames, model=model, drive=drive_edges, rigid_facets=rigid_facets,
         material=material, steps=steps, facet_stiffness=facet_stiffness,
     )
     write(output, motion)
@@ -416,14 +417,18 @@ def fold_command(
 
 
 def fold_by_model(
-    cp: Any, *, percent: float, frames: int, model: str = "rigid", drive: Optional[list[int]] = None,
+    cp: Any, *, where: str, percent: float, frames: int, model: str = "rigid", drive: Optional[list[int]] = None,
     rigid_facets: bool = False, material: str = "paper", steps: int = 20, facet_stiffness: Optional[float] = None,
 ) -> tuple[Any, str, str]:
     """Fold as ``fabkit fold --model`` does: ``(motion, model used, why)``; ``why`` says why
-    ``auto`` fell back to the compliant model ("" otherwise). Shows progress on a terminal."""
+    ``auto`` fell back to the compliant model ("" otherwise). Refuses a pattern over the folding
+    limits (``where`` names its file). Shows progress on a terminal."""
+    from fabkit import limits
     from fabkit.errors import NotRigidlyFoldable
     from fabkit.rigid import fold
 
+    limits.FOLD_VERTICES.check(cp.num_vertices, where=where, what="vertex count for folding")
+    _checked_frames(frames, cp.num_vertices)
     used, why = model, ""
     if model in ("rigid", "auto"):
         try:
@@ -769,19 +774,14 @@ def view(
       fabkit view cp.svg --model compliant --percent 80 --port 8090
       fabkit view folded.fold --export motion.html
     """
-    if model not in ("rigid", "compliant", "auto"):
-        raise InputError(f"must be rigid, compliant or auto, got {model!r}", where="--model")
+    _checked_model(model)
     _checked_frames(frames)
     _finite(thickness, "--thickness", positive=True)
     from fabkit.view.command import view_command
 
     def fold_it(cp: Any) -> tuple[Any, str, str]:
-        from fabkit import limits
-
-        limits.FOLD_VERTICES.check(cp.num_vertices, where=str(source), what="vertex count for folding")
-        _checked_frames(frames, cp.num_vertices)
-        return fold_by_model(cp, percent=100.0 if percent is None else percent, frames=frames, model=model,
-                             rigid_facets=False)
+        return fold_by_model(cp, where=str(source), percent=100.0 if percent is None else percent, frames=frames,
+                             model=model)
 
     for line in view_command(
         source, fold_it, percent=percent, thickness=thickness, trim=trim, panels=panels, host=host, port=port,

@@ -79,12 +79,10 @@ def panels_command(
     """
     from fabkit.io import read
     from fabkit.io.atomic import distinct_outputs
-    from thick_panels.panels import PANEL_TOLERANCE_MM, panel_tolerance
+    from thick_panels.panels import panel_tolerance
 
     distinct_outputs({"IN": source, "--step": step, "--report": report, "--png": picture})
-    tol_mm = PANEL_TOLERANCE_MM if panel_tol is None else float(panel_tol)
-    if not (np.isfinite(tol_mm) and tol_mm >= 0):
-        raise InputError(f"must be a non-negative number of mm, got {tol_mm:g}", where="--panel-tol")
+    tol_mm = panel_tol_mm(panel_tol)
     source_obj = read(source)
     motion = motion_to_percent(source_obj, percent, frames=samples)
     worst = panel_fit(motion, tol_mm)
@@ -93,6 +91,17 @@ def panels_command(
             motion, worst, thickness, step=step, hinge=hinge, style=style, report=report, picture=picture,
             check_collisions=check_collisions, until_collision=until_collision, samples=samples,
         )
+
+
+def panel_tol_mm(panel_tol: float | None) -> float:
+    """``--panel-tol`` in mm: the default (:data:`thick_panels.panels.PANEL_TOLERANCE_MM`) for None,
+    refused unless a finite number >= 0."""
+    from thick_panels.panels import PANEL_TOLERANCE_MM
+
+    tol_mm = PANEL_TOLERANCE_MM if panel_tol is None else float(panel_tol)
+    if not (np.isfinite(tol_mm) and tol_mm >= 0):
+        raise InputError(f"must be a non-negative number of mm, got {tol_mm:g}", where="--panel-tol")
+    return tol_mm
 
 
 def panel_fit(motion: Motion, tol_mm: float) -> NDArray[np.float64] | None:

@@ -119,7 +119,6 @@ def bar_hinge(cp: CreasePattern, stiffness: Stiffness, fixed_face: int, rigid_fa
     ``rigid_facets``, else with the crease stiffness toward flat.
     """
     tri = cp.triangulated()
-    xy = tri.vertices_coords
     bars = tri.edges_vertices
     length = tri.edges_length
     area = tri.faces_area

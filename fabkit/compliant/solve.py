@@ -64,6 +64,7 @@ MAX_LOAD = 1.25
 MAX_LOAD_UPDATES = 30
 
 HOLD_UPDATES = 8
+"""Corrections of the cap where a fold snaps past a frame's percent (see ``_load_for_percent``)."""
 
 MAX_REFINEMENTS = 8
 """Times a frame whose load search fails is retried from the last step in two halves."""
@@ -71,7 +72,6 @@ MAX_REFINEMENTS = 8
 HOLD_LOAD = 1.1
 """Where a fold snaps past a frame's percent, the held state is found under this times the load
 that snaps."""
-"""Corrections of the cap where a fold snaps past a frame's percent (see ``_load_for_percent``)."""
 
 CHORD_RATE = 0.25
 """Chord (modified Newton) steps reuse the last factorisation while each Newton decrement is

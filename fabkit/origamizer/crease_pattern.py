@@ -121,7 +121,7 @@ def place_faces(surface: Surface, he: HalfEdges, lay: Layout) -> tuple[dict, flo
 
     def predicted(h: int, P: dict) -> tuple[NDArray, NDArray]:
         """Q_i, Q_j across the molecule of half-edge h (i -> j) from face[h]'s copy."""
-        i, j = int(he.origin[h]), int(he.target[h])
+        i = int(he.origin[h])
         e = int(he.edge[h])
         var = int(rings.edge_var[e])
         sign = 1.0 if he.edges[e, 0] == i else -1.0
@@ -586,13 +586,7 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
         offset += len(pts)
         if kind == KIND_FACE:
             face_copies[src] = idx.copy()
-        seq, seq_tags = [], []
-        for k in range(len(idx)):
-            if seq and seq[-1] == idx[k]:
-                continue
-            seq.append(int(idx[k]))
-            seq_tags.append(tags[k])
-        # side k runs seq[k] -> seq[k+1]; tags of collapsed sides vanish
+        # side k runs clean[k] -> clean[k+1]; tags of collapsed sides vanish
         clean, clean_tags = [], []
         for k in range(len(idx)):
             a, b = int(idx[k]), int(idx[(k + 1) % len(idx)])

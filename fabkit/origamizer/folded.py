@@ -59,7 +59,6 @@ def fold(surface: Surface, lay: Layout, sheet: Sheet, *, iterations: int = 200) 
     _, normals = surface_fold_angles(surface, he)
     tuck = tuck_directions(surface, he, normals)
     vnorm = vertex_normals(surface, normals)
-    n_int = len(rings.interior_edges)
     pos = np.zeros((cp.num_vertices, 3))
     fixed = np.zeros(cp.num_vertices, dtype=bool)
     role, anchor = sheet.vertex_role, sheet.vertex_anchor
@@ -79,7 +78,6 @@ def fold(surface: Surface, lay: Layout, sheet: Sheet, *, iterations: int = 200) 
     # inner vertex-molecule points: start behind the vertex at their distance from a corner copy
     inner = np.flatnonzero(~fixed)
     edges = cp.edges_vertices
-    in_vertex_piece = np.zeros(cp.num_edges, dtype=bool)
     ef = cp.edges_faces
     kinds = np.where(ef >= 0, sheet.faces_kind[np.maximum(ef, 0)], -1)
     in_vertex_piece = (kinds == KIND_VERTEX).any(axis=1)

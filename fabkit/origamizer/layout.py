@@ -40,11 +40,11 @@ from fabkit.origamizer.mesh import HalfEdges, Surface
 THETA_MARGIN = np.radians(0.5)
 """Margin (radians) of the strict angle inequalities |theta| < pi and Theta < pi."""
 GABRIEL_MARGIN = 1e-3
+"""Margin of the molecules' Gabriel condition (c_k - c_j).(c_{k+1} - c_j) >= margin |c_{k+1} - c_k|^2."""
 SQP_RINGS = 2
 """Rings of unknowns around the violated molecules that the Gabriel refinement moves."""
 AREA_WEIGHT = 1e-3
 """Price of tuck area against Gabriel violation in the refinement (both per unit length squared)."""
-"""Margin of the molecules' Gabriel condition (c_k - c_j).(c_{k+1} - c_j) >= margin |c_{k+1} - c_k|^2."""
 
 
 @dataclass(frozen=True)
@@ -490,7 +490,7 @@ def _gabriel_triples(rings: Rings) -> NDArray[np.int64]:
 
 
 def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, lo: NDArray, hi: NDArray,
-                   judge=None, iterations: int = 40) -> tuple[NDArray, dict]:
+                   iterations: int = 40) -> tuple[NDArray, dict]:
     """Widths y (n,) moved within A y = const and lo <= y <= hi so that every molecule is Gabriel.
 
     The Voronoi crease layout of a convex vertex-tucking molecule is valid (every Voronoi

@@ -16,7 +16,6 @@ Lengths are the pattern's units (mm); the viewer scales the whole scene by
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, Mapping, Sequence
 
 import numpy as np
