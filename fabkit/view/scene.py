@@ -267,11 +267,6 @@ def _triangle_faces(cp: CreasePattern, triangles: NDArray[np.int64]) -> NDArray[
     return out
 
 
-def segment_points(coords: NDArray[np.float32], segments: NDArray[np.int64]) -> NDArray[np.float32]:
-    """(S, 2, 3) end points of the segments."""
-    return coords[segments]
-
-
 def strain_bins(strain: NDArray[np.float64] | None, scale: float | None = None) -> NDArray[np.int64]:
     """Colour step (F,) in [0, STRAIN_BINS) of each face's strain relative to ``scale`` (default its max)."""
     if strain is None:
