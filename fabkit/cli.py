@@ -15,7 +15,10 @@ from typing import Any, Callable, Optional
 
 import typer
 
+from fabkit import _startup
 from fabkit.errors import FabkitError, InputError
+
+_startup.install()  # scipy's numpy clone without numpy's unused submodules; typer values without pydantic
 
 app = typer.Typer(
     name="fabkit",
