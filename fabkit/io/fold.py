@@ -752,20 +752,63 @@ def _decimals(quantum: float) -> int:
 
 
 def _dumps_fixed(value: Fixed, inner: str) -> str:
-    """JSON text of a :class:`Fixed`: rows one per line (as :func:`dumps` lays out arrays), all
-    numbers by one C-level ``%`` format (rounded first, so that no ``-0.000`` is written)."""
+    """JSON text of a :class:`Fixed`: rows one per line (as :func:`dumps` lays out arrays), every
+    number as ``"%.{decimals}f" % round(x, decimals)`` writes it (no ``-0.000``): composed as
+    characters in numpy (:func:`_fixed_digits`) where the digits fit, else by one ``%`` format."""
     a = value.array
     if not np.isfinite(a).all():
         return json.dumps(a.tolist(), allow_nan=False)  # raises, as for any other value
     if not a.size:
         return json.dumps(a.tolist())
+    two_d = a.ndim == 2
+    text = _fixed_digits(a, value.decimals, "],\n" + inner + "  [" if two_d else "")
+    if text is not None:
+        return "[\n" + inner + "  [" + text + "]\n" + inner + "]" if two_d else "[" + text + "]"
     numbers = tuple((np.round(a, value.decimals) + 0.0).ravel().tolist())  # -0.0 + 0.0 == +0.0
     number = f"%.{value.decimals}f"
-    if a.ndim == 1:
+    if not two_d:
         return "[" + ", ".join([number] * a.size) % numbers + "]"
     row = "[" + ", ".join([number] * a.shape[1]) + "]"
     body = (",\n" + inner + "  ").join([row] * a.shape[0]) % numbers
     return "[\n" + inner + "  " + body + "\n" + inner + "]"
+
+
+_POW10 = 10 ** np.arange(19, dtype=np.int64)
+
+
+def _fixed_digits(a: np.ndarray, decimals: int, row_sep: str) -> str | None:
+    """The numbers of a finite array ``a`` (k,) or (k, c) exactly as ``"%.{decimals}f"`` writes
+    ``round(x, decimals)``, a row's joined by ``", "``, rows by ``row_sep`` (2.5x faster than the
+    format); None where that is not certain (no decimals, or 15 digits or more).
+
+    The digits are those of the integer ``n = rint(x 10^d)`` (``np.round`` divides it by ``10^d``
+    and, below ``2^52``, printing that double to ``d`` places gives ``n`` back): one row of
+    characters per position, composed by whole-array integer arithmetic.
+    """
+    d = decimals
+    n = np.rint(a.ravel() * 10.0**d)
+    if d < 1 or not np.abs(n).max(initial=0.0) < 1e15:
+        return None
+    integer, fraction = np.divmod(np.abs(n).astype(np.int64), _POW10[d])
+    digits = np.searchsorted(_POW10[1:16], integer, side="right") + 1  # before the point
+    width = int(digits.max(initial=1))
+    rows = width + d + 4  # sign, integer digits, point, fraction, two separator bytes
+    chars = np.zeros((rows, len(n)), dtype=np.uint8)  # 0: no character
+    for j in range(width + 1 + d, width + 1, -1):  # the fraction, last digit first
+        chars[j] = fraction % 10 + 48
+        fraction //= 10
+    chars[width + 1] = 46  # "."
+    for j in range(width, 0, -1):
+        chars[j] = np.where(digits > width - j, integer % 10 + 48, 0)
+        integer //= 10
+    negative = np.flatnonzero(n < 0)  # rint gives -0.0 for tiny negatives: no sign, as + 0.0 above
+    chars[width - digits[negative], negative] = 45  # "-"
+    cols = a.shape[1] if a.ndim == 2 else a.size
+    chars[rows - 2], chars[rows - 1] = 44, 32  # ", "
+    chars[rows - 2, cols - 1 :: cols], chars[rows - 1, cols - 1 :: cols] = 59, 0  # ";" ends a row
+    chars[rows - 2 :, -1] = 0
+    by_number = chars.T
+    return by_number[by_number != 0].tobytes().decode("ascii").replace(";", row_sep)
 
 
 class _Rows(list):

@@ -201,3 +201,42 @@ def test_motion_frames_are_compact_fixed_point_and_read_back_within_the_precisio
     # folded_dict stays plain JSON (full precision) for callers that encode it themselves
     plain = fold.folded_dict(Motion.from_states(states))
     assert json.loads(json.dumps(plain))["file_frames"][1]["vertices_coords"] == states[0].vertices_coords.tolist()
+
+
+def _percent_format(a: np.ndarray, d: int, row_sep: str) -> str:
+    """The numbers of ``a`` as one ``%.{d}f`` format of ``round(a, d)`` writes them (the reference)."""
+    numbers = tuple((np.round(a, d) + 0.0).ravel().tolist())
+    number = f"%.{d}f"
+    if a.ndim == 1:
+        return ", ".join([number] * a.size) % numbers
+    return row_sep.join([", ".join([number] * a.shape[1])] * a.shape[0]) % numbers
+
+
+def test_fixed_digits_are_the_percent_formats():
+    """The numpy-composed fixed-point text is character for character the ``%`` format's, on
+    signs, zeros, tiny negatives (no ``-0.0``), ties at the last digit, and every width."""
+    rng = np.random.default_rng(3)
+    composed = 0
+    for _ in range(1500):
+        d = int(rng.integers(1, 17))
+        shape = (int(rng.integers(1, 30)), int(rng.integers(1, 4))) if rng.random() < 0.7 else (int(rng.integers(1, 40)),)
+        a = rng.normal(size=shape) * 10.0 ** rng.uniform(-12, 8)
+        kind = rng.random()
+        if kind < 0.2:
+            a[rng.random(shape) < 0.4] = 0.0
+        elif kind < 0.4:
+            a = -1e-300 * rng.random(shape)
+        elif kind < 0.6:
+            a = np.round(a, d) + rng.choice([-0.5, 0.5], size=shape) * 10.0**-d
+        text = fold._fixed_digits(a, d, "],\n   [")
+        if text is not None:
+            composed += 1
+            assert text == _percent_format(a, d, "],\n   ["), (d, a.ravel()[:3])
+    assert composed > 800
+    assert fold._fixed_digits(np.array([1.5]), 0, "") is None  # no point to write: the format decides
+    assert fold._fixed_digits(np.array([1e9]), 7, "") is None  # 16 digits: the format decides
+    coords = np.array([[0.0, -1.25, 3.0], [-0.00000004, 12.5, 1e-9]])
+    assert fold._dumps_fixed(fold.Fixed(coords, 7), " ") == (
+        "[\n   [0.0000000, -1.2500000, 3.0000000],\n   [0.0000000, 12.5000000, 0.0000000]\n ]"
+    )
+    assert fold._dumps_fixed(fold.Fixed(np.array([179.99999995, -0.5]), 7), "") == "[180.0000000, -0.5000000]"
