@@ -14,6 +14,11 @@ of the one on its right. With ``r_ij = x_i - x_j``, ``e = x_k - x_j``,
 +z when the hinge's left face runs counter-clockwise). The Hessian is the exact
 derivative of these expressions (products of cross-product matrices), assembled per
 hinge as a (12, 12) block; it is symmetric up to rounding and symmetrised.
+
+Internally every per-hinge quantity is stored component-major, hinges last
+(``(3, H)`` vectors, ``(3, 3, H)`` matrices, ``(12, 12, H)`` blocks), so that each
+arithmetic step runs over contiguous runs of H numbers; the public functions return
+the hinge-first views.
 """
 
 from __future__ import annotations
@@ -22,110 +27,116 @@ import numpy as np
 from numpy.typing import NDArray
 
 
+def _dot(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Column-wise dot products (H,) of (3, H) arrays."""
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _cross(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Column-wise cross products (3, H) of (3, H) arrays."""
+    return np.stack([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
+
+
+def _outer(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Column-wise outer products (3, 3, H) of (3, H) arrays."""
+    return u[:, None, :] * v[None, :, :]
+
+
 def _cross_matrix(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """[v]_x (H, 3, 3): [v]_x w = v x w."""
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
-
-
-def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Row-wise cross products (H, 3) (np.cross costs more in overhead on small arrays)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
+    """[v]_x (3, 3, H) of (3, H): [v]_x w = v x w."""
+    zero = np.zeros_like(v[0])
+    return np.stack([
+        np.stack([zero, -v[2], v[1]]),
+        np.stack([v[2], zero, -v[0]]),
+        np.stack([-v[1], v[0], zero]),
+    ])
 
 
 def _parts(x: NDArray[np.float64], hinges: NDArray[np.int64]):
-    xi, xj, xk, xl = (x[hinges[:, c]] for c in range(4))
+    """r_ij, e, r_kl, m, n (3, H) each."""
+    xt = x.T
+    xi, xj, xk, xl = (xt[:, hinges[:, c]] for c in range(4))
     r_ij, e, r_kl = xi - xj, xk - xj, xk - xl
-    m, n = _cross(r_ij, e), _cross(e, r_kl)
-    return r_ij, e, r_kl, m, n
+    return r_ij, e, r_kl, _cross(r_ij, e), _cross(e, r_kl)
 
 
 def fold_angles(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
     """Fold angles (H,) radians in (-pi, pi] of hinges (H, 4) at positions x (V, 3)."""
     r_ij, e, r_kl, m, n = _parts(x, hinges)
     with np.errstate(invalid="ignore", divide="ignore"):  # an axis of zero length (a trial step): nan
-        e_hat = e / np.linalg.norm(e, axis=1)[:, None]
-    sin = np.einsum("ij,ij->i", _cross(m, n), e_hat)
-    return np.arctan2(sin, -np.einsum("ij,ij->i", m, n))
+        sin = _dot(_cross(m, n), e) / np.sqrt(_dot(e, e))
+    return np.arctan2(sin, -_dot(m, n))
+
+
+def gradients(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
+    """d rho / d (x_i, x_j, x_k, x_l), component-major: (12, H)."""
+    r_ij, e, r_kl, m, n = _parts(x, hinges)
+    ee = _dot(e, e)
+    le = np.sqrt(ee)
+    g_i = -(le / _dot(m, m)) * m
+    g_l = (le / _dot(n, n)) * n
+    a = _dot(r_ij, e) / ee
+    b = _dot(r_kl, e) / ee
+    return np.concatenate([g_i, (a - 1) * g_i - b * g_l, (b - 1) * g_l - a * g_i, g_l])
 
 
 def fold_angle_gradients(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
     """d rho / d (x_i, x_j, x_k, x_l): (H, 12)."""
-    r_ij, e, r_kl, m, n = _parts(x, hinges)
-    ee = np.einsum("ij,ij->i", e, e)
-    le = np.sqrt(ee)
-    g_i = -(le / np.einsum("ij,ij->i", m, m))[:, None] * m
-    g_l = (le / np.einsum("ij,ij->i", n, n))[:, None] * n
-    a = (np.einsum("ij,ij->i", r_ij, e) / ee)[:, None]
-    b = (np.einsum("ij,ij->i", r_kl, e) / ee)[:, None]
-    return np.hstack([g_i, (a - 1) * g_i - b * g_l, (b - 1) * g_l - a * g_i, g_l])
+    return gradients(x, hinges).T
 
 
-def fold_angle_hessians(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
-    """d^2 rho / d(x_i, x_j, x_k, x_l)^2: (H, 12, 12), symmetric.
+def hessians(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
+    """d^2 rho / d(x_i, x_j, x_k, x_l)^2, component-major: (12, 12, H), symmetric.
 
-    Derivatives are taken with respect to the three relative vectors
-    ``r_ij, e, r_kl`` and mapped to the four vertices by the chain rule.
+    Derivatives are taken with respect to the three relative vectors ``r_ij, e, r_kl``
+    and mapped to the four vertices by the chain rule. With the reflections
+    ``P_m = I - 2 m m^T / |m|^2`` the products needed are ``P_m [v]_x = [v]_x - 2 m (m x v)^T / |m|^2``
+    (since ``m^T [v]_x = (m x v)^T``), so no 3 x 3 matrix product is formed.
     """
     r_ij, e, r_kl, m, n = _parts(x, hinges)
     h = len(hinges)
-    eye = np.broadcast_to(np.eye(3), (h, 3, 3))
-    ee = np.einsum("ij,ij->i", e, e)
+    ee = _dot(e, e)
     le = np.sqrt(ee)
-    e_hat = e / le[:, None]
-    mm = np.einsum("ij,ij->i", m, m)
-    nn = np.einsum("ij,ij->i", n, n)
-    g_i = -(le / mm)[:, None] * m
-    g_l = (le / nn)[:, None] * n
-    a = np.einsum("ij,ij->i", r_ij, e) / ee
-    b = np.einsum("ij,ij->i", r_kl, e) / ee
-    # projectors (I - 2 m m^T / |m|^2)
-    pm = eye - 2.0 * np.einsum("hi,hj->hij", m, m) / mm[:, None, None]
-    pn = eye - 2.0 * np.einsum("hi,hj->hij", n, n) / nn[:, None, None]
-    # dm = -[e]x dr_ij + [r_ij]x de ;  dn = -[r_kl]x de + [e]x dr_kl
+    e_hat = e / le
+    mm, nn = _dot(m, m), _dot(n, n)
+    s_m, s_n = le / mm, le / nn
+    g_i, g_l = -s_m * m, s_n * n
+    a, b = _dot(r_ij, e) / ee, _dot(r_kl, e) / ee
     ce, cij, ckl = _cross_matrix(e), _cross_matrix(r_ij), _cross_matrix(r_kl)
-    # g_i = -|e| m / |m|^2 : derivative wrt (r_ij, e, r_kl) -> (H, 3, 3) each
-    s_m = (le / mm)[:, None, None]
-    dgi_dr = -s_m * (pm @ -ce)
-    dgi_de = -(np.einsum("hi,hj->hij", m, e_hat) / mm[:, None, None] + s_m * (pm @ cij))
-    dgi_dk = np.zeros((h, 3, 3))
-    s_n = (le / nn)[:, None, None]
-    dgl_dr = np.zeros((h, 3, 3))
-    dgl_de = np.einsum("hi,hj->hij", n, e_hat) / nn[:, None, None] + s_n * (pn @ -ckl)
-    dgl_dk = s_n * (pn @ ce)
-    # A = r_ij.e/|e|^2, B = r_kl.e/|e|^2
-    da_dr = e / ee[:, None]
-    da_de = r_ij / ee[:, None] - 2.0 * a[:, None] * e / ee[:, None]
-    da_dk = np.zeros((h, 3))
-    db_dr = np.zeros((h, 3))
-    db_de = r_kl / ee[:, None] - 2.0 * b[:, None] * e / ee[:, None]
-    db_dk = e / ee[:, None]
-    outer = lambda u, v: np.einsum("hi,hj->hij", u, v)  # noqa: E731
-    A, B = a[:, None, None], b[:, None, None]
-    d = {}  # d[(block, wrt)] (H, 3, 3), blocks i j k l, wrt r (r_ij), e, k (r_kl)
-    for wrt, dgi, dgl, da, db in (
-        ("r", dgi_dr, dgl_dr, da_dr, db_dr),
-        ("e", dgi_de, dgl_de, da_de, db_de),
-        ("k", dgi_dk, dgl_dk, da_dk, db_dk),
-    ):
-        d["i", wrt] = dgi
-        d["l", wrt] = dgl
-        d["j", wrt] = outer(g_i, da) + (A - 1) * dgi - outer(g_l, db) - B * dgl
-        d["k", wrt] = outer(g_l, db) + (B - 1) * dgl - outer(g_i, da) - A * dgi
-    # chain rule: r_ij = x_i - x_j, e = x_k - x_j, r_kl = x_k - x_l
-    chain = {"i": {"r": 1.0}, "j": {"r": -1.0, "e": -1.0}, "k": {"e": 1.0, "k": 1.0}, "l": {"k": -1.0}}
-    out = np.zeros((h, 12, 12))
+    two_m, two_n = (2.0 / mm) * m, (2.0 / nn) * n
+    pm_ce = ce - _outer(two_m, _cross(m, e))
+    pm_cij = cij - _outer(two_m, _cross(m, r_ij))
+    pn_ckl = ckl - _outer(two_n, _cross(n, r_kl))
+    pn_ce = ce - _outer(two_n, _cross(n, e))
+    zero = np.zeros((3, 3, h))
+    # derivatives of g_i, g_l with respect to r_ij (r), e (e), r_kl (k), and of A, B
+    d_i = {"r": s_m * pm_ce, "e": -(_outer(m, e_hat) / mm + s_m * pm_cij), "k": zero}
+    d_l = {"r": zero, "e": _outer(n, e_hat) / nn - s_n * pn_ckl, "k": s_n * pn_ce}
+    inv = 1.0 / ee
+    da = {"r": e * inv, "e": (r_ij - 2.0 * a * e) * inv}
+    db = {"e": (r_kl - 2.0 * b * e) * inv, "k": e * inv}
+    rows = {"i": d_i, "l": d_l, "j": {}, "k": {}}  # rows[block][wrt]: d g_block / d wrt (3, 3, H)
+    for w in "rek":
+        gi_da = _outer(g_i, da[w]) if w in da else zero
+        gl_db = _outer(g_l, db[w]) if w in db else zero
+        di, dl = d_i[w], d_l[w]
+        rows["j"][w] = gi_da + (a - 1.0) * di - gl_db - b * dl
+        rows["k"][w] = gl_db + (b - 1.0) * dl - gi_da - a * di
+    # chain rule: r_ij = x_i - x_j, e = x_k - x_j, r_kl = x_k - x_l; upper blocks, then their mirror
+    out = np.empty((12, 12, h))
     for p, block in enumerate("ijkl"):
-        for q, node in enumerate("ijkl"):
-            acc = np.zeros((h, 3, 3))
-            for wrt, sign in chain[node].items():
-                acc += sign * d[block, wrt]
-            out[:, 3 * p : 3 * p + 3, 3 * q : 3 * q + 3] = acc
-    return 0.5 * (out + out.transpose(0, 2, 1))
+        d = rows[block]
+        cols = (d["r"], -d["r"] - d["e"], d["e"] + d["k"], -d["k"])
+        sp_ = slice(3 * p, 3 * p + 3)
+        diag = cols[p]
+        out[sp_, sp_] = 0.5 * (diag + diag.transpose(1, 0, 2))
+        for q in range(p + 1, 4):
+            sq = slice(3 * q, 3 * q + 3)
+            out[sp_, sq] = cols[q]
+            out[sq, sp_] = cols[q].transpose(1, 0, 2)
+    return out
+
+
+def fold_angle_hessians(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
+    """d^2 rho / d(x_i, x_j, x_k, x_l)^2: (H, 12, 12), symmetric."""
+    return np.moveaxis(hessians(x, hinges), -1, 0)

@@ -5,7 +5,9 @@ every interior edge of it: creases (``M V U``) spring toward their target times 
 load fraction, everything else (facet diagonals, ``F``/``J`` edges) toward flat.
 The Hessian is assembled from index arrays into a fixed CSC pattern: the scatter of
 the element blocks into the pattern is computed once (:class:`BarHinge`), each
-Newton iteration only sums the block values into it (``np.bincount``).
+Newton iteration only sums the block values on or above the diagonal into it
+(``np.bincount``) and mirrors them. Element arrays are component-major, elements last
+(``(3, B)``, ``(12, 12, H)``), as in :mod:`fabkit.compliant.dihedral`.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from fabkit.compliant.dihedral import fold_angle_gradients, fold_angle_hessians, fold_angles
+from fabkit.compliant.dihedral import fold_angles, gradients, hessians
 from fabkit.compliant.materials import Stiffness
 from fabkit.errors import InvalidPattern
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern
@@ -70,45 +72,64 @@ class BarHinge:
         return np.flatnonzero(np.repeat(~self.fixed, 3))
 
     @cached_property
-    def _pattern(self) -> tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.bool_]]:
-        """CSC pattern over free dofs, scatter index of every kept block entry, keep mask."""
+    def _pattern(self) -> tuple[sp.csc_matrix, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """The free-dof CSC pattern (n, n) and how element blocks are summed into it.
+
+        Returns the pattern, ``bar_take`` and ``hinge_take`` (the entries of the raveled
+        component-major bar (6, 6, B) and hinge (12, 12, H) blocks on or above the
+        diagonal, between free dofs), ``inverse`` (the upper pattern entry each taken
+        entry adds to) and ``mirror`` (the upper entry of every entry of the full pattern).
+        """
         dof_map = np.full(3 * self.num_vertices, -1, dtype=np.int64)
         dof_map[self.free_dofs] = np.arange(len(self.free_dofs))
-        rows, cols = _block_indices(self.bars, self.hinges)
-        r, c = dof_map[rows], dof_map[cols]
-        keep = (r >= 0) & (c >= 0)
-        r, c = r[keep], c[keep]
         n = len(self.free_dofs)
-        key = c * n + r  # column-major order = CSC order
-        uniq, inverse = np.unique(key, return_inverse=True)
+        takes, keys = [], []
+        for nodes in (self.bars, self.hinges):
+            d = dof_map[block_dofs(nodes)]  # (m, count)
+            r, c = d[:, None, :], d[None, :, :]
+            keep = ((r >= 0) & (c >= 0) & (r <= c)).reshape(-1)
+            take = np.flatnonzero(keep)
+            rr = np.broadcast_to(r, (d.shape[0],) + d.shape).reshape(-1)[take]
+            cc = np.broadcast_to(c, (d.shape[0],) + d.shape).reshape(-1)[take]
+            takes.append(take)
+            keys.append(cc * n + rr)  # an upper entry (row <= column), column-major
+        key = np.concatenate(keys)
+        upper, inverse = np.unique(key, return_inverse=True)
+        ur, uc = upper % n, upper // n
+        lower = ur != uc
+        rows = np.concatenate([ur, uc[lower]])
+        cols = np.concatenate([uc, ur[lower]])
+        source = np.concatenate([np.arange(len(upper)), np.flatnonzero(lower)])
+        order = np.lexsort((rows, cols))  # CSC order: by column, then row
+        counts = np.bincount(cols, minlength=n)
         pattern = sp.csc_matrix(
-            (np.zeros(len(uniq)), (uniq % n, uniq // n)), shape=(n, n)
+            (np.zeros(len(rows)), rows[order], np.r_[0, np.cumsum(counts)]), shape=(n, n)
         )
-        pattern.sort_indices()
-        return pattern, inverse, keep
+        return pattern, takes[0], takes[1], inverse, source[order]
+
+    @cached_property
+    def _gradient_dofs(self) -> NDArray[np.int64]:
+        """Flattened dofs of the component-major bar (6, B) and hinge (12, H) gradient entries, raveled."""
+        return np.concatenate([block_dofs(self.bars).reshape(-1), block_dofs(self.hinges).reshape(-1)])
+
+    def gradient_vector(self, bar_forces: NDArray, hinge_forces: NDArray) -> NDArray[np.float64]:
+        """The (3V,) gradient from element gradients, component-major (6, B) and (12, H)."""
+        values = np.concatenate([bar_forces.reshape(-1), hinge_forces.reshape(-1)])
+        return np.bincount(self._gradient_dofs, weights=values, minlength=3 * self.num_vertices)
 
     def hessian_matrix(self, bar_blocks: NDArray, hinge_blocks: NDArray) -> sp.csc_matrix:
-        """The free-dof Hessian (n, n) CSC from element blocks (B, 6, 6) and (H, 12, 12)."""
-        pattern, inverse, keep = self._pattern
-        values = np.concatenate([bar_blocks.reshape(-1), hinge_blocks.reshape(-1)])[keep]
-        data = np.bincount(inverse, weights=values, minlength=pattern.nnz)
+        """The free-dof Hessian (n, n) CSC from component-major element blocks (6, 6, B) and (12, 12, H)."""
+        pattern, bar_take, hinge_take, inverse, mirror = self._pattern
+        values = np.concatenate([bar_blocks.reshape(-1)[bar_take], hinge_blocks.reshape(-1)[hinge_take]])
+        upper = np.bincount(inverse, weights=values, minlength=len(mirror))
         out = pattern.copy()
-        out.data = data
+        out.data = upper[mirror]
         return out
 
 
-def _block_indices(bars: NDArray, hinges: NDArray) -> tuple[NDArray, NDArray]:
-    """Flattened-dof row and column of every entry of the bar and hinge blocks, block order."""
-    def dofs(nodes: NDArray) -> NDArray:
-        return (3 * nodes[:, :, None] + np.arange(3)).reshape(len(nodes), -1)
-
-    out_r, out_c = [], []
-    for nodes in (bars, hinges):
-        d = dofs(nodes)
-        m = d.shape[1]
-        out_r.append(np.repeat(d, m, axis=1).reshape(-1))
-        out_c.append(np.tile(d, (1, m)).reshape(-1))
-    return np.concatenate(out_r), np.concatenate(out_c)
+def block_dofs(nodes: NDArray) -> NDArray[np.int64]:
+    """Flattened dofs (3 k, m) of the k nodes of each of m elements (m, k), component-major."""
+    return (3 * nodes.T[:, None, :] + np.arange(3)[None, :, None]).reshape(-1, len(nodes))
 
 
 def bar_hinge(cp: CreasePattern, stiffness: Stiffness, fixed_face: int, rigid_facets: bool = False) -> BarHinge:
@@ -223,30 +244,26 @@ def energy_parts(
     model: BarHinge, x: NDArray, load: Load, reference: NDArray, hessian: bool = True
 ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
     """Energy, gradient over the free dofs (n,), and the free-dof Hessian (n, n) CSC."""
-    nv = model.num_vertices
-    a, b = model.bars[:, 0], model.bars[:, 1]
-    d = x[b] - x[a]
-    length = np.linalg.norm(d, axis=1)
-    u = d / length[:, None]
+    xt = x.T
+    d = xt[:, model.bars[:, 1]] - xt[:, model.bars[:, 0]]  # (3, B)
+    length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    u = d / length
     stretch = length - model.bar_length
     kb = model.bar_stiffness
     rho = unwrapped_angles(model, x, reference)
     e_hinge, moment, kh = _hinge_terms(model, rho, load)
     e = 0.5 * float(np.sum(kb * stretch**2)) + e_hinge
-    grad = np.zeros((nv, 3))
-    f = (kb * stretch)[:, None] * u
-    np.add.at(grad, b, f)
-    np.add.at(grad, a, -f)
-    g_rho = fold_angle_gradients(x, model.hinges)  # (H, 12)
-    np.add.at(grad, model.hinges.reshape(-1), (moment[:, None] * g_rho).reshape(-1, 3))
-    g_free = grad.reshape(-1)[model.free_dofs]
+    f = (kb * stretch) * u  # (3, B): force on the bar's second node
+    g_rho = gradients(x, model.hinges)  # (12, H)
+    grad = model.gradient_vector(np.concatenate([-f, f]), moment * g_rho)
+    g_free = grad[model.free_dofs]
     if not hessian:
         return e, g_free, None
-    uu = np.einsum("bi,bj->bij", u, u)
-    block = kb[:, None, None] * (uu + (stretch / length)[:, None, None] * (np.eye(3) - uu))
-    bar_blocks = np.block([[block, -block], [-block, block]]) if len(block) else np.zeros((0, 6, 6))
-    h_rho = fold_angle_hessians(x, model.hinges)
-    hinge_blocks = kh[:, None, None] * np.einsum("hi,hj->hij", g_rho, g_rho) + moment[:, None, None] * h_rho
+    uu = u[:, None, :] * u[None, :, :]
+    ratio = stretch / length
+    block = kb * ((1.0 - ratio) * uu + ratio * np.eye(3)[:, :, None])  # (3, 3, B)
+    bar_blocks = np.concatenate([np.concatenate([block, -block], axis=1), np.concatenate([-block, block], axis=1)])
+    hinge_blocks = kh * (g_rho[:, None, :] * g_rho[None, :, :]) + moment * hessians(x, model.hinges)
     return e, g_free, model.hessian_matrix(bar_blocks, hinge_blocks)
 
 

@@ -18,8 +18,9 @@ states, unless that turns a hinge more than a quarter turn.
 
 Each step is solved by Newton's method on the total energy: the sparse Hessian over
 the free coordinates, shifted by mu I when it is not positive definite enough for a
-descent direction (mu grows tenfold until it is), factorised by a sparse LU
-(``scipy.sparse.linalg.splu``, symmetric mode), and a backtracking (Armijo) line
+descent direction (mu grows tenfold until it is), factorised by MKL PARDISO's
+symmetric indefinite LDL^T (:mod:`fabkit.pardiso`) or, without MKL, SciPy's sparse
+LU (``splu``, symmetric mode) (:func:`backend`), and a backtracking (Armijo) line
 search that also keeps every hinge within a quarter turn per iteration and short of
 passing +-pi (through its other face), so the energy decreases at every iteration;
 it stops after a full step whose Newton decrement is at rounding level. Creases keep
@@ -31,14 +32,17 @@ bifurcation: the first step starts from the flat sheet lifted by the crease sign
 fold angles are those of the first load), as the rigid solver starts along every
 crease's assignment.
 
-Measured (benchmarks/compliant.py): a sparse Cholesky (CHOLMOD, scikit-sparse) is
-faster per factorisation than this LU, but a predicted start's Hessian is often
-indefinite (compressed bars' geometric stiffness), so Cholesky needs a second
-factorisation there and was slower overall; the LU takes those directions as they are.
+Measured (benchmarks/compliant.py): a sparse Cholesky (CHOLMOD, scikit-sparse) is no
+faster per factorisation than SuperLU here (40 x 40 Miura-ori, n = 5,031: 40-48 ms
+each, about 120 Mflop with AMD or METIS orderings), and a predicted start's Hessian is
+often indefinite (compressed bars' geometric stiffness), so Cholesky needs a second
+factorisation there. PARDISO's LDL^T takes indefinite matrices as they are and
+factorises this one in 13-20 ms on one thread.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -141,19 +145,43 @@ class Newton:
     guard's one-sided springs keep the signs there instead (no crease flipped)."""
 
 
-class Factor:
-    """The last sparse LU of a (shifted) Hessian, reused across Newton iterations and load
-    steps (chord steps), with the fill-reducing ordering of the model's fixed sparsity
-    pattern computed once; ``factorizations``, ``chord_steps`` and ``cg_iterations`` count the work.
+BACKEND_VARIABLE = "FABKIT_COMPLIANT_BACKEND"
+"""Environment variable naming the factorisation: ``pardiso`` (MKL PARDISO, :mod:`fabkit.pardiso`,
+the default where the ``mkl`` wheel is installed) or ``superlu`` (SciPy's SuperLU, always there)."""
 
-    The ordering: SuperLU's minimum degree on A^T + A of the first Hessian, kept as a
-    symmetric permutation ``perm`` (n,); later Hessians (same pattern, the model's CSC
-    pattern) are permuted by a precomputed gather of their data array (``gather``) and
-    factorised with the natural ordering, so no ordering is recomputed.
+
+def backend() -> str:
+    """The factorisation the compliant solver uses: ``"pardiso"`` or ``"superlu"``."""
+    from fabkit import pardiso
+
+    asked = os.environ.get(BACKEND_VARIABLE, "").strip().lower()
+    if asked not in ("", "pardiso", "superlu"):
+        raise InputError(f"{BACKEND_VARIABLE}={asked!r}: use pardiso or superlu")
+    if asked == "superlu" or not pardiso.available():
+        if asked == "pardiso":
+            raise InputError(f"{BACKEND_VARIABLE}=pardiso but MKL does not load: pip install 'fabkit[pardiso]'")
+        return "superlu"
+    return "pardiso"
+
+
+class Factor:
+    """The last factorisation of a (shifted) Hessian, reused across Newton iterations and load
+    steps (chord steps); ``factorizations`` and ``chord_steps`` count the work.
+
+    Two backends (:func:`backend`). PARDISO (``L D L^T`` with Bunch-Kaufman pivots, METIS
+    ordering) analyses the model's fixed pattern once and refactorises numerically: about
+    2.5 times faster than SuperLU on a 40 x 40 Miura-ori's Hessian (n = 5,031). SuperLU:
+    its minimum degree ordering on A^T + A of the first Hessian is kept as a symmetric
+    permutation ``perm`` (n,); later Hessians (same pattern) are permuted by a
+    precomputed gather of their data array and factorised with the natural ordering.
+
+    A factorisation is a handle (:meth:`factor`); a PARDISO handle goes stale when the
+    next factorisation starts (:meth:`usable`).
     """
 
-    def __init__(self) -> None:
-        self.lu: spla.SuperLU | None = None
+    def __init__(self, name: str | None = None) -> None:
+        self.backend = name or backend()
+        self.lu: object | None = None
         self.factorizations = 0
         self.cg_iterations = 0
         self.chord_steps = 0
@@ -163,15 +191,24 @@ class Factor:
         self.indptr: NDArray | None = None
         self.diagonal: NDArray[np.int64] | None = None
         self.nnz = -1
+        self._pardiso = None
+        self._generation = 0
 
     def _setup(self, H: sp.csc_matrix) -> None:
         """The ordering of H's pattern and the gather that permutes a same-pattern matrix's data."""
         n = H.shape[0]
+        self.nnz = H.nnz
+        if self.backend == "pardiso":
+            from fabkit import pardiso
+
+            indptr, indices, self.gather = pardiso.upper_gather(H)
+            self._pardiso = pardiso.SymmetricFactor(indptr, indices)
+            self.diagonal = indptr[:-1].astype(np.int64)  # the first upper entry of each row
+            return
         probe = sp.csc_matrix((np.ones(H.nnz), H.indices, H.indptr), shape=H.shape)
         probe = probe + sp.identity(n, format="csc") * (n + 1.0)  # nonsingular, same pattern plus diagonal
         perm_c = spla.splu(probe.tocsc(), **SPLU_OPTIONS).perm_c
         self.perm = np.argsort(perm_c)
-        self.nnz = H.nnz
         # a matrix whose data are 1 + the index of each entry of H's data (and 0 on a missing diagonal)
         tagged = sp.csc_matrix((np.arange(1, H.nnz + 1, dtype=np.float64), H.indices, H.indptr), shape=H.shape)
         tagged = tagged + sp.csc_matrix(sp.identity(n) * 0.0)
@@ -186,10 +223,23 @@ class Factor:
         diag[cols[on]] = np.flatnonzero(on)
         self.diagonal = diag
 
-    def factor(self, H: sp.csc_matrix, shift: float) -> spla.SuperLU:
-        """A sparse LU of P (H + shift I) P^T (raises RuntimeError when singular)."""
-        if self.perm is None or H.nnz != self.nnz or not H.has_sorted_indices:
+    def factor(self, H: sp.csc_matrix, shift: float) -> object:
+        """A factorisation of H + shift I (raises RuntimeError when singular)."""
+        if self.gather is None or H.nnz != self.nnz or not H.has_sorted_indices:
             self._setup(H)
+        if self.backend == "pardiso":
+            from fabkit.pardiso import PardisoError
+
+            data = H.data[self.gather]
+            if shift:
+                data[self.diagonal] += shift
+            self._generation += 1
+            try:
+                self._pardiso.factor(data)
+            except PardisoError as exc:
+                raise RuntimeError(str(exc)) from exc
+            self.factorizations += 1
+            return self._generation
         data = np.where(self.gather >= 0, H.data[np.maximum(self.gather, 0)], 0.0)
         if shift:
             if (self.diagonal < 0).any():
@@ -200,8 +250,16 @@ class Factor:
         self.factorizations += 1
         return lu
 
-    def solve(self, lu: spla.SuperLU, b: NDArray) -> NDArray:
-        """(H + shift I)^-1 b from a factor of the permuted matrix."""
+    def usable(self, lu: object | None) -> bool:
+        """Whether ``lu`` can still solve (a PARDISO handle is overwritten by the next factorisation)."""
+        return lu is not None and (self.backend != "pardiso" or lu == self._generation)
+
+    def solve(self, lu: object, b: NDArray) -> NDArray:
+        """(H + shift I)^-1 b with the factorisation ``lu``."""
+        if self.backend == "pardiso":
+            if not self.usable(lu):
+                raise RuntimeError("a stale PARDISO factorisation")
+            return self._pardiso.solve(b)
         out = np.empty_like(b)
         out[self.perm] = lu.solve(b[self.perm])
         return out
@@ -262,7 +320,7 @@ def _newton(
         turn = np.maximum(np.abs(reference), np.pi + TURN_SLACK)  # no hinge spins on through its other face
         chord = False
         d = None
-        if chord_ok and factor.lu is not None:
+        if chord_ok and factor.usable(factor.lu):
             cand = -factor.solve(factor.lu, g)
             dec = -0.5 * float(g @ cand)
             if np.isfinite(cand).all() and dec > 0 and dec <= CHORD_RATE * last_decrement:
