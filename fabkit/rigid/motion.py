@@ -217,10 +217,10 @@ def fold(
         raise InputError(f"frames must be at least 1, got {frames}")
     s = start_angles(cp) if start is None else _edge_array(cp, start, "start")
     t = cp.edges_foldAngle if target is None else _edge_array(cp, target, "target")
-    from fabkit.rigid.sheets import split_sheets
+    from fabkit.rigid.sheets import sheet_labels, split_sheets
 
-    sheets = split_sheets(cp)
-    if len(sheets) > 1:
+    if sheet_labels(cp)[1] > 1:  # one sheet folds as it is (no crease pattern of its own to build)
+        sheets = split_sheets(cp)
         return _fold_sheets(
             cp, sheets, percent, frames, drive, rigid_facets, progress, s, t, tol, max_step, stats
         )

@@ -167,7 +167,7 @@ def face_transforms(
     return R, t
 
 
-BATCH_FACES = 8_000
+BATCH_FACES = 300_000
 """Faces placed per pass of :func:`motion_positions` (states x faces)."""
 
 
@@ -178,8 +178,10 @@ def motion_positions(
 
     The same placement as :func:`face_transforms` and :func:`vertex_positions`, done for
     ``batch`` states at once: one pass over the tree's levels per batch, not per state
-    (default: about 8,000 faces per batch; on large sheets the work is the data's, not
-    the levels' loop, and one state at a time is as fast).
+    (default: about 300,000 faces per batch: 30 MB). The transforms are kept by component
+    (rotations (9, states, faces), translations (3, states, faces)), faces in tree order
+    (each level's children one slice), and composed by products of components: a stacked
+    3 x 3 ``matmul`` costs ~0.3 us a product, and scattering into faces by index as much.
     """
     angles = np.asarray(fold_angles, dtype=np.float64).reshape(-1, cp.num_edges)
     if batch is None:
@@ -189,11 +191,16 @@ def motion_positions(
     hinge_all = tree.hinge_order
     var_of_hinge = (h.variables >= 0)[hinge_all]
     edges = _hinge_edges(cp, rigid_facets)[hinge_all]
-    xyz = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)])
-    f = np.where(tree.vertex_face >= 0, tree.vertex_face, tree.root)
+    x, y = cp.vertices_coords[:, 0], cp.vertices_coords[:, 1]  # z = 0 in the flat sheet
+    order = np.concatenate([[tree.root]] + [lv[0] for lv in tree.levels]).astype(np.int64)
+    place = np.full(cp.num_faces, len(order), dtype=np.int64)  # position of each face in tree order
+    place[order] = np.arange(len(order))  # a face the tree misses (another sheet): the zero slot at the end
+    levels = [(place[parent], sl) for (_, parent, _, _), sl in zip(tree.levels, tree.level_slices)]
+    f = place[np.where(tree.vertex_face >= 0, tree.vertex_face, tree.root)]
     out = np.empty((len(angles), cp.num_vertices, 3))
     k = len(hinge_all)
     plain = _plain_gauges(h)
+    eye = np.eye(3).reshape(9, 1, 1)
     if plain:  # Rodrigues about each hinge line: R = I + sin K + (1 - cos) K^2, t = p - R p
         sign = np.where(tree.forward_order, 1.0, -1.0)  # backward crossings turn back
         skew = np.zeros((k, 3, 3))
@@ -202,26 +209,43 @@ def motion_positions(
         skew -= np.transpose(skew, (0, 2, 1))
         skew2 = skew @ skew
         p = h.points[hinge_all][:, :, None]
-        skew_p, skew2_p = (skew @ p)[:, :, 0], (skew2 @ p)[:, :, 0]
+        skew_p, skew2_p = (skew @ p)[:, :, 0].T[:, None], (skew2 @ p)[:, :, 0].T[:, None]  # (3, 1, k)
+        skew9, skew2_9 = skew.reshape(k, 9).T[:, None], skew2.reshape(k, 9).T[:, None]  # (9, 1, k)
     for start in range(0, len(angles), batch):
         part = angles[start : start + batch]
         n = len(part)
         a = np.where(var_of_hinge[None], part[:, edges], 0.0)  # (n, k) in tree order
         if plain:
-            sin, cos1 = np.sin(a * sign)[..., None], (1.0 - np.cos(a))[..., None]  # (n, k, 1)
-            r_x = np.eye(3) + sin[..., None] * skew + cos1[..., None] * skew2
-            t_x = -(sin * skew_p + cos1 * skew2_p)
+            sin, cos1 = np.sin(a * sign)[None], (1.0 - np.cos(a))[None]  # (1, n, k)
+
+            def hinge(sl: slice) -> tuple[NDArray, NDArray]:
+                """Rotations (9, n, kids) and translations (3, n, kids) of one level's hinges."""
+                s_, c_ = sin[:, :, sl], cos1[:, :, sl]
+                return eye + s_ * skew9[:, :, sl] + c_ * skew2_9[:, :, sl], -(s_ * skew_p[:, :, sl] + c_ * skew2_p[:, :, sl])
+
         else:
-            r_x, t_x = _hinge_transforms(h, np.tile(hinge_all, n), a.ravel(), np.tile(tree.forward_order, n))
-            r_x, t_x = r_x.reshape(n, k, 3, 3), t_x.reshape(n, k, 3)
-        R = np.zeros((n, cp.num_faces, 3, 3))
-        t = np.zeros((n, cp.num_faces, 3))
-        R[:, tree.root] = np.eye(3)
-        for (child, parent, _, _), sl in zip(tree.levels, tree.level_slices):
-            r_p = R[:, parent]
-            R[:, child] = r_p @ r_x[:, sl]
-            t[:, child] = (r_p @ t_x[:, sl, :, None])[..., 0] + t[:, parent]
-        out[start : start + n] = (R[:, f] @ xyz[None, :, :, None])[..., 0] + t[:, f]
+            r_all, t_all = _hinge_transforms(h, np.tile(hinge_all, n), a.ravel(), np.tile(tree.forward_order, n))
+            r_all = r_all.reshape(n, k, 9).transpose(2, 0, 1)
+            t_all = t_all.reshape(n, k, 3).transpose(2, 0, 1)
+
+            def hinge(sl: slice) -> tuple[NDArray, NDArray]:
+                return r_all[:, :, sl], t_all[:, :, sl]
+
+        # faces in tree order (the root, then each level's children: one slice per level)
+        R = np.empty((9, n, len(order) + 1))
+        t = np.empty((3, n, len(order) + 1))
+        R[:, :, 0], t[:, :, 0] = eye[:, :, 0], 0.0
+        R[:, :, -1], t[:, :, -1] = 0.0, 0.0
+        for parent, sl in levels:
+            r_x, t_c = hinge(sl)  # (j, n, kids)
+            r_p = R[:, :, parent].reshape(3, 3, 1, n, -1)  # (i, j, 1, n, kids)
+            r_c = r_x.reshape(3, 1, 3, n, -1)  # (j, 1, k, n, kids)
+            kids = slice(sl.start + 1, sl.stop + 1)
+            R[:, :, kids] = (r_p[:, 0] * r_c[0] + r_p[:, 1] * r_c[1] + r_p[:, 2] * r_c[2]).reshape(9, n, -1)
+            t[:, :, kids] = r_p[:, 0, 0] * t_c[0] + r_p[:, 1, 0] * t_c[1] + r_p[:, 2, 0] * t_c[2] + t[:, :, parent]
+        r_f, t_f = R[:, :, f], t[:, :, f]  # (9, n, V), (3, n, V)
+        for i in range(3):
+            out[start : start + n, :, i] = r_f[3 * i] * x + r_f[3 * i + 1] * y + t_f[i]
     return out
 
 
