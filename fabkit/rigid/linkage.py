@@ -250,21 +250,53 @@ class Linkage:
         # every loop that long), composed per loop; rotations act on the hinge directions
         half = 0.5 * values[plan.sorted_variables]
         sin = np.sin(half)
-        rot_w, rot_v = np.cos(half), plan.sorted_axes_t * sin  # (N,), (3, N)
+        rot_w = np.cos(half)
         q = np.empty((4, n_loops))
-        cols = np.empty((len(half), 3)) if jacobian else None
         bounds = plan.bounds
-        if len(bounds) > 1:
-            a, b = bounds[0], bounds[1]
-            q[0, : b - a], q[1:, : b - a] = rot_w[a:b], rot_v[:, a:b]  # identity times the first rotation
-            if jacobian:
-                cols[a:b] = plan.sorted_axes[a:b]
-        for k in range(1, len(bounds) - 1):
-            a, b = bounds[k], bounds[k + 1]
-            w, x, y, z = q[:, : b - a]
-            if jacobian:
-                cols[a:b] = _rotate(w, x, y, z, plan.sorted_axes_t[:, a:b]).T
-            q[:, : b - a] = _compose(w, x, y, z, rot_w[a:b], rot_v[:, a:b])
+        if plan.planar:
+            # every hinge direction lies in its flat frame (z = 0): the products below are the
+            # general ones (_compose, _rotate) with the terms of that zero left out
+            ax, ay = plan.sorted_axes_t[0], plan.sorted_axes_t[1]
+            rot_x, rot_y = ax * sin, ay * sin
+            cols_t = np.empty((3, len(half))) if jacobian else None
+            if len(bounds) > 1:
+                a, b = bounds[0], bounds[1]
+                q[0, : b - a], q[1, : b - a], q[2, : b - a], q[3, : b - a] = rot_w[a:b], rot_x[a:b], rot_y[a:b], 0.0
+                if jacobian:
+                    cols_t[0, a:b], cols_t[1, a:b], cols_t[2, a:b] = ax[a:b], ay[a:b], 0.0
+            for k in range(1, len(bounds) - 1):
+                a, b = bounds[k], bounds[k + 1]
+                m = b - a
+                w, x, y, z = q[0, :m], q[1, :m], q[2, :m], q[3, :m]
+                bw, bx, by = rot_w[a:b], rot_x[a:b], rot_y[a:b]
+                if jacobian:
+                    vx, vy = ax[a:b], ay[a:b]
+                    tx, ty, tz = -2.0 * (z * vy), 2.0 * (z * vx), 2.0 * (x * vy - y * vx)
+                    cols_t[0, a:b] = vx + w * tx + (y * tz - z * ty)
+                    cols_t[1, a:b] = vy + w * ty + (z * tx - x * tz)
+                    cols_t[2, a:b] = w * tz + (x * ty - y * tx)
+                q[0, :m], q[1, :m], q[2, :m], q[3, :m] = (
+                    w * bw - x * bx - y * by,
+                    w * bx + x * bw - z * by,
+                    w * by + y * bw + z * bx,
+                    x * by - y * bx + z * bw,
+                )
+            crossing_data = cols_t.ravel() if jacobian else None  # by component: see _Plan.permutation_t
+        else:
+            rot_v = plan.sorted_axes_t * sin  # (3, N)
+            cols = np.empty((len(half), 3)) if jacobian else None
+            if len(bounds) > 1:
+                a, b = bounds[0], bounds[1]
+                q[0, : b - a], q[1:, : b - a] = rot_w[a:b], rot_v[:, a:b]  # identity times the first rotation
+                if jacobian:
+                    cols[a:b] = plan.sorted_axes[a:b]
+            for k in range(1, len(bounds) - 1):
+                a, b = bounds[k], bounds[k + 1]
+                w, x, y, z = q[:, : b - a]
+                if jacobian:
+                    cols[a:b] = _rotate(w, x, y, z, plan.sorted_axes_t[:, a:b]).T
+                q[:, : b - a] = _compose(w, x, y, z, rot_w[a:b], rot_v[:, a:b])
+            crossing_data = cols.ravel() if jacobian else None
         q = q[:, plan.inverse_order]  # back to loop order
         if plan.closing_identity:
             closed_log = _quaternion_log(q)
@@ -279,8 +311,8 @@ class Linkage:
         residual = np.concatenate(res) if len(res) > 1 else res[0]
         if not jacobian:
             return residual, None
-        data = cols.ravel() if not hole_cols else np.concatenate([cols.ravel()] + [c.ravel() for c in hole_cols])
-        data = data[plan.permutation]
+        data = crossing_data if not hole_cols else np.concatenate([crossing_data] + [c.ravel() for c in hole_cols])
+        data = data[plan.permutation_t if plan.planar else plan.permutation]
         if plan.groups is not None:
             data = np.bincount(plan.groups, weights=data)
         matrix = sp.csr_matrix((data, plan.indices, plan.indptr), shape=(self.num_constraints, self.num_variables))
@@ -299,6 +331,8 @@ class _Plan:
     closing_identity: bool  # every loop_closing is the identity
     inverse_order: NDArray[np.int64]  # sorted position of each loop
     permutation: NDArray[np.int64]  # CSR entry order from the raw (position-major crossings, then holes) data
+    planar: bool  # every crossing axis has z = 0 (always, as built: they are flat directions)
+    permutation_t: NDArray[np.int64]  # the same, crossings' columns by component ((3, N) raveled)
     groups: NDArray[np.int64] | None  # unique CSR entry of each sorted raw entry, when duplicates exist
     indices: NDArray[np.int64]
     indptr: NDArray[np.int64]
@@ -355,9 +389,13 @@ def _make_plan(lk: Linkage) -> _Plan:
     if max(int(indptr[-1]), lk.num_variables) < np.iinfo(np.int32).max:
         # scipy keeps int32 indices as they are; int64 ones it scans at every construction
         indptr, unique_cols = indptr.astype(np.int32), unique_cols.astype(np.int32)
+    planar = bool(np.all(axes[:, 2] == 0.0))
+    by_component = source.copy()  # raw entry 3 c + j -> j N + c for the crossings (c < N)
+    crossing = source < n_raw
+    by_component[crossing] = (source[crossing] % 3) * len(flat) + source[crossing] // 3
     return _Plan(
         positions, bounds, lk.crossing_variables[flat], axes, np.ascontiguousarray(axes.T), closing_identity,
-        inverse, source, groups, unique_cols, indptr,
+        inverse, source, planar, by_component, groups, unique_cols, indptr,
     )
 
 
