@@ -15,7 +15,10 @@ against log n) and the figures of issue 16, each beside its aim:
 * in-process 40 x 40: aim < 0.5 s, below the peer's 0.78 s on its easier problem
   (osbo/rigid-origami, Numba + LSMR, every zigzag crease prescribed, one thread);
 * 150 x 150: aim < 5 s (about 20 s when the issue was written);
-* Newton iteration / one factorisation: aim <= 1.2 on average;
+* Newton iteration / one factorisation: aim <= 1.2 on average; the iteration's time taken two
+  ways: the whole fold's CPU over its iterations (frames' positions, tangents, bookkeeping
+  included), and the CPU inside the correctors only (factorisations, assembly, solves,
+  residuals: what a Newton step is);
 * start-up of the command line (benchmarks/cli_import.py): aim < 0.25 s.
 
 The machine is shared: every time is the best of 3 (150 x 150: of 1; the whole command: of 5), wall and CPU.
@@ -91,6 +94,7 @@ def run_one(size: int, backend: str, repeats: int) -> dict:
         "newton_per_step": iters / max(stats["steps"], 1),
         "factorizations": stats["factorizations"],
         "s_per_newton": cpu / max(iters, 1),
+        "s_per_newton_step": stats.get("newton_seconds", float("nan")) / max(iters, 1),
         "s_factorization": t_fact,
         "s_factorization_superlu": t_superlu,
         "edge_error": max(err["edge"], err["diagonal"]),
@@ -184,16 +188,18 @@ def main(argv: list[str] | None = None) -> int:
                 f"ratio {r['wall_s'] / AIM[size]:.2f} wall, {r['cpu_s'] / AIM[size]:.2f} cpu | "
                 f"issue's {ISSUE[size]:g} s{peer}"
             )
-    for key, name in (("s_factorization", f"one {rows[0]['backend']} factorisation"),
-                      ("s_factorization_superlu", "one SuperLU factorisation")):
-        ratios = [r["s_per_newton"] / r[key] for r in rows if r["size"] >= 40]
-        if ratios:
-            mean = sum(ratios) / len(ratios)
-            print(
-                f"  Newton iteration (whole fold CPU / iterations) / {name} (sizes >= 40, mean): {mean:.2f} | "
-                f"aim <= {RATIO_AIM:g}: {'met' if mean <= RATIO_AIM else 'missed'} "
-                f"(per size: {', '.join(f'{x:.2f}' for x in ratios)})"
-            )
+    for per, what in (("s_per_newton", "whole fold CPU / iterations"),
+                      ("s_per_newton_step", "CPU in the correctors / iterations")):
+        for key, name in (("s_factorization", f"one {rows[0]['backend']} factorisation"),
+                          ("s_factorization_superlu", "one SuperLU factorisation")):
+            ratios = [r[per] / r[key] for r in rows if r["size"] >= 40]
+            if ratios:
+                mean = sum(ratios) / len(ratios)
+                print(
+                    f"  Newton iteration ({what}) / {name} (sizes >= 40, mean): {mean:.2f} | "
+                    f"aim <= {RATIO_AIM:g}: {'met' if mean <= RATIO_AIM else 'missed'} "
+                    f"(per size: {', '.join(f'{x:.2f}' for x in ratios)})"
+                )
     cli = subprocess.run(
         [sys.executable, str(Path(__file__).with_name("cli_import.py"))], capture_output=True, text=True, check=False
     )

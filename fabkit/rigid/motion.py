@@ -28,6 +28,7 @@ the way from its start angle (0 in the flat sheet) to its target.
 
 from __future__ import annotations
 
+import time
 from typing import Callable, Sequence
 
 import numpy as np
@@ -201,7 +202,8 @@ def fold(
         tol: max-norm of the closure residual (radians; translations / sheet size).
         max_step: largest change of any fold angle in one step, radians.
         stats: if given, filled with counters: ``steps`` (accepted), ``rejected``,
-            ``newton_iterations``, ``factorizations``.
+            ``newton_iterations``, ``factorizations``, and ``newton_seconds`` (CPU time in
+            the correctors: factorisations, assembly, solves, residuals).
 
     Returns:
         A :class:`Motion` of ``frames`` states.
@@ -586,6 +588,7 @@ def _trace(
                 if abs(q - p_pred) < 0.5 * abs(p_pred - p):
                     x_pred, c = x_ex, c_ex
             extra = (c, prob.start[c] + p_pred / 100.0 * prob.span[c])
+            clock = time.process_time()
             xn, iters, err, new_solver = newton(prob.evaluate, x_pred, None, tol=tol, extra=extra)
             counters["newton_iterations"] += iters
             ok = np.isfinite(err)
@@ -600,6 +603,7 @@ def _trace(
                     counters["newton_iterations"] += iters
                     ok = np.isfinite(err)
                     pn, cn = prob.progress(xn)
+            counters["newton_seconds"] = counters.get("newton_seconds", 0.0) + time.process_time() - clock
             if ok:
                 solver = new_solver
             if not ok:
