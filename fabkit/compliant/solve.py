@@ -56,7 +56,11 @@ from fabkit.compliant.dihedral import fold_angle_gradients
 from fabkit.errors import InputError
 
 PERCENT_TOLERANCE = 1e-10
-"""How close (a fraction of its target) the crease furthest along must land on a step's percent."""
+"""How close (a fraction of its target) the crease furthest along must land on a frame's percent."""
+
+SEARCH_RESOLUTION = 1e-6
+"""Where the load search's bracket closes to rounding with the goal missed by at most this much
+(a fraction of the targets), the goal is met (a snap-through misses it by far more)."""
 
 STEP_PERCENT_TOLERANCE = 1.0
 """The same between frames: there a load step's exact percent does not matter, one solve at
@@ -66,6 +70,11 @@ MAX_LOAD = 1.25
 """Largest load fraction (rest angles stay within +-pi)."""
 
 MAX_LOAD_UPDATES = 30
+
+NEAR_GOAL = 5e-3
+"""A frame's load search starts its next trial from the last one's state when that converged
+this close (a fraction of the targets) to the goal; otherwise from the largest load's state
+that fell short (a fold that snaps through must be approached from below)."""
 
 HOLD_UPDATES = 8
 """Corrections of the cap where a fold snaps past a frame's percent (see ``_load_for_percent``)."""
@@ -82,9 +91,11 @@ CHORD_RATE = 0.25
 below this fraction of the last one (and the full step is accepted); otherwise the Hessian
 at the current state is assembled and factorised afresh."""
 
-CHORD_STRICTER = 1e-2
-"""A chord step ends a solve at this fraction of ``DECREMENT_TOLERANCE``: its decrement (of a
-kept, older Hessian) converges linearly and only estimates the true one."""
+CHORD_STRICTER = 1e-6
+"""A chord step ends a frame's solve at this fraction of ``DECREMENT_TOLERANCE``: its decrement
+(of a kept, older Hessian) converges linearly and only estimates the true one, and the percent
+a solve reaches must be exact to ``PERCENT_TOLERANCE`` for the load search to converge (chord
+steps cost one gradient and one solve each)."""
 
 SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 """SuperLU in symmetric mode (minimum degree on A^T + A, diagonal pivots): half the fill of COLAMD here."""
@@ -100,6 +111,9 @@ chord step's decrement counts there as it is)."""
 LIMIT_SLACK = 1e-4
 """Radians: the line search accepts no step that takes a crease further than this (or than it
 already is) onto the wrong side of flat, or a hinge beyond +-pi: creases keep their signs."""
+
+PREDICTOR_WEIGHT = 3.05
+"""Largest Lagrange weight (in size) of a three-state extrapolation (see ``_predicted_start``)."""
 
 PREDICTOR_TURN = 0.25 * np.pi
 """Radians: an extrapolated start that turns a hinge further than this from the last state (or
@@ -452,21 +466,15 @@ def solve_steps(
         p = pending.pop(0)
         goal = p / 100.0
         before = (x, reference)
+        lam0 = _predicted_load(loads_seen, goal, ratio)
         if first:
             x = seed(model, target * goal, scale)
             reference = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
-        elif len(history) >= 2 and min(abs(a[0] - b[0]) for a, b in zip(history, history[1:])) > 1e-9:
-            # predictor: extrapolate the path (Lagrange, in percent) from the last states
-            guess = _extrapolate(history, goal)
-            turned = unwrapped_angles(model, guess, reference)
-            if np.all(np.abs(turned - reference) <= PREDICTOR_TURN) and np.all(
-                np.abs(turned) <= np.maximum(np.abs(reference), np.pi)
-            ):
-                x, reference = guess, turned
-            # else: the path bends too sharply to extrapolate; start from the last state
+        else:
+            x, reference = _predicted_start(model, history, goal, x, reference)
         exact = bool(np.any(np.isclose(p, marks, rtol=0, atol=1e-12)))
         x, reference, lam, reached, iterations, energies, passed = _load_for_percent(
-            model, x, reference, goal, _predicted_load(loads_seen, goal, ratio), creases, settings, scale,
+            model, x, reference, goal, lam0, creases, settings, scale,
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
         last = records[-1].percent if records else 0.0
@@ -537,21 +545,56 @@ def _predicted_load(seen: list[tuple[float, float]], goal: float, ratio: float) 
     return ratio * goal
 
 
+def _predicted_start(
+    model: BarHinge, history: list[tuple[float, NDArray]], goal: float, x: NDArray, reference: NDArray,
+) -> tuple[NDArray, NDArray]:
+    """The start of the next load step: the path extrapolated (Lagrange, in percent) through the
+    last three states, else through the last two, else the last state.
+
+    Through three states only when no Lagrange weight exceeds ``PREDICTOR_WEIGHT`` in size:
+    the weights grow as the states' percents bunch up relative to the step ahead (3 at even
+    spacing), and with them the noise of each state's solve. An extrapolation that turns a
+    hinge more than ``PREDICTOR_TURN`` from the last state (or through its other face) is not
+    used: the path bends too sharply there.
+    """
+    def spaced(points: list) -> bool:
+        return len(points) >= 2 and min(abs(a[0] - b[0]) for a, b in zip(points, points[1:])) > 1e-9
+
+    points = history[-3:]
+    if not spaced(points) or (
+        len(points) == 3 and np.abs(_lagrange_weights([p for p, _ in points], goal)).max() > PREDICTOR_WEIGHT
+    ):
+        points = points[-2:]
+    if not spaced(points):
+        return x, reference
+    guess = _extrapolate(points, goal)
+    turned = unwrapped_angles(model, guess, reference)
+    if np.all(np.abs(turned - reference) <= PREDICTOR_TURN) and np.all(
+        np.abs(turned) <= np.maximum(np.abs(reference), np.pi)
+    ):
+        return guess, turned
+    return x, reference
+
+
+def _lagrange_weights(nodes: list[float], p: float) -> NDArray[np.float64]:
+    """Weights (k,) of the Lagrange polynomial through ``nodes`` evaluated at ``p``."""
+    out = np.ones(len(nodes))
+    for j, pj in enumerate(nodes):
+        for k, pk in enumerate(nodes):
+            if k != j:
+                out[j] *= (p - pk) / (pj - pk)
+    return out
+
+
 def _extrapolate(points: list[tuple[float, NDArray]], p: float) -> NDArray[np.float64]:
     """Lagrange extrapolation of states (fraction, x) to fraction ``p``."""
-    out = np.zeros_like(points[0][1])
-    for j, (pj, xj) in enumerate(points):
-        w = 1.0
-        for k, (pk, _) in enumerate(points):
-            if k != j:
-                w *= (p - pk) / (pj - pk)
-        out += w * xj
-    return out
+    w = _lagrange_weights([q for q, _ in points], p)
+    return sum(wj * xj for wj, (_, xj) in zip(w, points))
 
 
 def _load_for_percent(
     model: BarHinge, x: NDArray, reference: NDArray, goal: float, lam: float,
-    creases: NDArray, settings: Newton, scale: float, tolerance: float = 1e-10, factor: Factor | None = None,
+    creases: NDArray, settings: Newton, scale: float, tolerance: float = PERCENT_TOLERANCE, factor: Factor | None = None,
 ) -> tuple[NDArray, NDArray, float, float, int, list[list[float]], float | None]:
     """The equilibrium whose crease furthest along sits at ``goal`` (a fraction of its target).
 
@@ -608,8 +651,10 @@ def _load_for_percent(
             step = 0.5 * (low + high) if np.isfinite(high) else max(2.0 * lam, lam + 0.1)
         if np.isfinite(high) and high - low <= 1e-6 * high:
             break  # the crease furthest along jumps over the goal between these loads
-        lam, start = step, below
-    if abs(goal - reached) <= tolerance or not np.isfinite(high) or tolerance >= 1.0:
+        # the next trial starts from the state of the largest load that fell short, or from this
+        # one where it converged close to the goal (no jump: the secant's next load is a small change)
+        lam, start = step, ((x, reference) if abs(miss) <= NEAR_GOAL else below)
+    if abs(goal - reached) <= max(tolerance, SEARCH_RESOLUTION) or not np.isfinite(high) or tolerance >= 1.0:
         return x, reference, lam, reached, iterations, energies, None
     # a snap-through past the goal: hold the creases at the goal (a cap) under the load that
     # snaps, the cap's rest corrected until the crease furthest along sits on the goal
