@@ -54,8 +54,7 @@ def _cross_matrix(v: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _parts(x: NDArray[np.float64], hinges: NDArray[np.int64]):
     """r_ij, e, r_kl, m, n (3, H) each."""
-    xt = x.T
-    xi, xj, xk, xl = (xt[:, hinges[:, c]] for c in range(4))
+    xi, xj, xk, xl = np.moveaxis(x.T[:, hinges.T], 1, 0)  # one gather (3, 4, H)
     r_ij, e, r_kl = xi - xj, xk - xj, xk - xl
     return r_ij, e, r_kl, _cross(r_ij, e), _cross(e, r_kl)
 

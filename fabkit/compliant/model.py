@@ -232,11 +232,13 @@ def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray) -> NDArray
     return reference + np.angle(np.exp(1j * (raw - reference)))
 
 
-def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray) -> float:
-    """Total elastic energy (N mm) at positions x (V, 3)."""
-    d = x[model.bars[:, 1]] - x[model.bars[:, 0]]
-    stretch = np.linalg.norm(d, axis=1) - model.bar_length
-    rho = unwrapped_angles(model, x, reference)
+def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray, rho: NDArray | None = None) -> float:
+    """Total elastic energy (N mm) at positions x (V, 3); ``rho``: its unwrapped hinge angles, if known."""
+    xt = x.T
+    d = xt[:, model.bars[:, 1]] - xt[:, model.bars[:, 0]]
+    stretch = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) - model.bar_length
+    if rho is None:
+        rho = unwrapped_angles(model, x, reference)
     return 0.5 * float(np.sum(model.bar_stiffness * stretch**2)) + _hinge_terms(model, rho, load)[0]
 
 

@@ -360,7 +360,7 @@ def _newton(
                 and bool(np.all(np.abs(rho) <= turn))
                 and _limits(model, rho) <= allowed
             ):
-                ey = energy(model, y, load, reference)
+                ey = energy(model, y, load, reference, rho)
                 if ey <= e + 1e-4 * alpha * slope:
                     accepted = True
                     break
