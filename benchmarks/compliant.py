@@ -59,7 +59,8 @@ def run_one(size: int) -> dict:
         "flipped": len(report["flipped_creases"]),
         "percent": float(motion.percents[-1]),
         "factorizations": report["factorizations"],
-        "cg": report["cg_iterations"],
+        "chord": report["chord_steps"],
+        "factorization": report["factorization"],
     }
 
 
@@ -82,7 +83,7 @@ def main() -> None:
         return
     rows = []
     print(f"compliant fold of Miura-ori n x n to {PERCENT:g}% in {STEPS} load steps (paper)")
-    print(f"{'n':>4} {'V':>6} {'E':>6} {'wall s':>8} {'cpu s':>7} {'newton':>7} {'/step':>6} {'max':>4} {'ms/it':>7} {'MB':>7} {'strain':>9} {'flip':>4} {'LU':>5} {'CG':>6}")
+    print(f"{'n':>4} {'V':>6} {'E':>6} {'wall s':>8} {'cpu s':>7} {'newton':>7} {'/step':>6} {'max':>4} {'ms/it':>7} {'MB':>7} {'strain':>9} {'flip':>4} {'facts':>5} {'chord':>6}")
     for size in args.sizes:
         runs = []
         for _ in range(max(args.repeat, 1)):
@@ -95,9 +96,11 @@ def main() -> None:
         print(
             f"{r['size']:>4} {r['vertices']:>6} {r['edges']:>6} {r['seconds']:>8.2f} {r['cpu']:>7.2f} {r['newton']:>7} "
             f"{r['per_step']:>6.1f} {r['max_per_step']:>4} {r['per_iteration_ms']:>7.1f} {r['peak_mb']:>7.0f} "
-            f"{r['max_strain']:>9.2e} {r['flipped']:>4} {r['factorizations']:>5} {r['cg']:>6}",
+            f"{r['max_strain']:>9.2e} {r['flipped']:>4} {r['factorizations']:>5} {r['chord']:>6}",
             flush=True,
         )
+    if rows:
+        print(f"factorisation: {rows[-1]['factorization']} (FABKIT_COMPLIANT_BACKEND=superlu for SciPy's LU)")
     if len(rows) >= 2:
         import numpy as np
 

@@ -110,7 +110,7 @@ def fold(
     shared = shared_vertices(cp, sheets) if len(sheets) > 1 else np.zeros(cp.num_vertices, bool)
     placed = np.zeros(cp.num_vertices, dtype=bool)
     all_steps: list[dict[str, Any]] = []
-    counters: dict[str, int] = {}
+    counters: dict[str, Any] = {}
     folded = 0
     for number, sheet in enumerate(sheets):
         sub = sheet.crease_pattern
@@ -167,7 +167,8 @@ def fold(
         "steps": all_steps,
         "newton_iterations": int(sum(s["newton_iterations"] for s in all_steps)),
         "factorizations": int(counters.get("factorizations", 0)),
-        "cg_iterations": int(counters.get("cg_iterations", 0)),
+        "chord_steps": int(counters.get("chord_steps", 0)),
+        "factorization": counters.get("factorization", "superlu"),
         "flipped_creases": flipped,
         "max_strain": float(strain.max(initial=0.0)),
         "max_angle_error_deg": float(np.degrees(np.abs(errors).max(initial=0.0))),

@@ -197,7 +197,6 @@ class Factor:
         self.backend = name or backend()
         self.lu: object | None = None
         self.factorizations = 0
-        self.cg_iterations = 0
         self.chord_steps = 0
         self.perm: NDArray[np.int64] | None = None
         self.gather: NDArray[np.int64] | None = None
@@ -521,7 +520,7 @@ def solve_steps(
             out_rho.append(reference.copy())
     if stats is not None:
         stats["factorizations"] = stats.get("factorizations", 0) + factor.factorizations
-        stats["cg_iterations"] = stats.get("cg_iterations", 0) + factor.cg_iterations
+        stats["factorization"] = factor.backend
         stats["chord_steps"] = stats.get("chord_steps", 0) + factor.chord_steps
     return out_x, out_rho, records
 
