@@ -515,9 +515,9 @@ def _sheets(
 
 def _legend(style: str) -> tuple[str, ...]:
     if style == "score":
-        return ("SCORE: M dashed = score the front; V dash-dot = score the back (the outside of each fold)",)
+        return ("SCORE: M dash-dot = score the front; V dashed = score the back (the outside of each fold)",)
     if style == "vgroove":
-        return ("VGROOVE: V dash-dot = groove the front; M dashed = groove the back (the inside of each fold)",)
+        return ("VGROOVE: V dashed = groove the front; M dash-dot = groove the back (the inside of each fold)",)
     return ("CUT_INNER first, then CUT_OUTER; ENGRAVE ids; LABEL = the panel across each hinge edge and its M/V",)
 
 

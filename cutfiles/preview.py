@@ -27,7 +27,7 @@ _WIDTHS = {"CUT_OUTER": 0.7, "CUT_INNER": 0.7, "HINGE_LAYER": 0.8, "SCORE": 0.7,
            "ENGRAVE": 0.4, "LABEL": 0.35}
 _PNG = {"compress_level": 3}  # zlib level: as small as the default 6 here, in two thirds of the time
 _LINE_PITCH = 1.2  # line spacing of a label of several lines, em (matplotlib's)
-_DASHES = {"M": (0, (6, 3)), "V": (0, (6, 2, 1.5, 2))}
+_DASHES = {"M": (0, (6, 2, 1.5, 2)), "V": (0, (6, 3))}
 
 
 def _figure(width_in: float, height_in: float):
@@ -148,8 +148,8 @@ def assembly_map(layout: CutLayout, *, pdf: bool = True) -> tuple[bytes, bytes |
     ax.set_ylim(y0 - pad, y1 + 2 * pad)
     ax.set_aspect("equal")
     ax.axis("off")
-    style = {"B": ("#000000", "solid", 1.0), "C": ("#000000", "solid", 1.0), "M": ("#d00000", (0, (6, 3)), 0.8),
-             "V": ("#1f3fbf", (0, (6, 2, 1.5, 2)), 0.8), "F": ("#bbbbbb", "solid", 0.4),
+    style = {"B": ("#000000", "solid", 1.0), "C": ("#000000", "solid", 1.0), "M": ("#d00000", (0, (6, 2, 1.5, 2)), 0.8),
+             "V": ("#1f3fbf", (0, (6, 3)), 0.8), "F": ("#bbbbbb", "solid", 0.4),
              "U": ("#777777", "solid", 0.6), "J": ("#bbbbbb", "dotted", 0.4)}
     for kind, (color, ls, lw) in style.items():
         sel = cp.edges_assignment == kind
@@ -168,7 +168,7 @@ def assembly_map(layout: CutLayout, *, pdf: bool = True) -> tuple[bytes, bytes |
              if layout.style == "parts" else f"Assembly map: {layout.style} sheet (valley side up)")
     font = 0.02 * max(w, h) * 72 * scale
     ax.text(x0, y1 + pad, title, fontsize=font, fontweight="bold", ha="left", va="center")
-    ax.text(x0, y1 + 0.45 * pad, "red dashed = mountain, blue dash-dot = valley"
+    ax.text(x0, y1 + 0.45 * pad, "red dash-dot = mountain, blue dashed = valley"
             + ("; T = top ply (valley side), B = bottom ply" if layout.style == "parts" else ""),
             fontsize=font * 0.75, ha="left", va="center", color="#444444")
     png_bytes = _saved(fig, format="png", dpi=150, metadata={"Software": None}, pil_kwargs=_PNG)

@@ -12,8 +12,9 @@ half-written and a failed run leaves every file as it was.
 DXF: R2010, ``$INSUNITS = 4`` (mm), ``$MEASUREMENT = 1``; one layer per
 operation with configurable ACI colours; every path a LWPOLYLINE (closed for
 outlines; circles as two half-circle bulges); the part id on each outline in
-XDATA ``FABKIT``; crease lines with linetype DASHED (mountain) or DASHDOT
-(valley); the border and title block on SHEET, which is not plotted. The
+XDATA ``FABKIT``; crease lines with linetype DASHDOT (mountain) or DASHED
+(valley), as in the crease-pattern picture (the origami convention); the
+border and title block on SHEET, which is not plotted. The
 files are byte-for-byte reproducible (no dates, fixed handles' metadata).
 """
 
@@ -47,7 +48,7 @@ DEFAULT_COLORS: dict[str, int] = {
 }
 """AutoCAD colour index of each layer."""
 
-LINETYPES = {"M": "DASHED", "V": "DASHDOT"}
+LINETYPES = {"M": "DASHDOT", "V": "DASHED"}
 _PREVIEW_RGB = {1: "#d00000", 2: "#b08800", 3: "#007a1f", 4: "#00838f", 5: "#1f3fbf", 6: "#b000b0", 7: "#000000",
                 8: "#8c8c8c", 30: "#e07000"}
 
@@ -298,7 +299,7 @@ def svg_text(sheet: Sheet, colors: Mapping[str, int] | None = None, stroke: floa
         out.append(f'<g id="{layer}" inkscape:groupmode="layer" inkscape:label="{layer}" fill="none" '
                    f'stroke="{preview_rgb(aci[layer])}" stroke-width="{stroke:g}">')
         for p in paths:
-            dash = {"M": ' stroke-dasharray="3 1.5"', "V": ' stroke-dasharray="3 1 0.5 1"'}.get(p.kind, "")
+            dash = {"M": ' stroke-dasharray="3 1 0.5 1"', "V": ' stroke-dasharray="3 1.5"'}.get(p.kind, "")
             out.append(f'<path d="{_svg_d(p)}"{dash}/>')
         out.append("</g>")
     out += ["</g>", "</svg>", ""]

@@ -252,7 +252,7 @@ def test_scored_sheet_has_one_outline_and_every_crease_once(tmp_path):
     assert abs(sum(shapely.LineString(xy).length for _, xy, _ in scores) - total) < 1e-6
     for e, xy, _ in scores:
         kind = dict(str(v).split("=", 1) for _, v in e.get_xdata("FABKIT"))["kind"]
-        assert e.dxf.linetype == {"M": "DASHED", "V": "DASHDOT"}[kind]
+        assert e.dxf.linetype == {"M": "DASHDOT", "V": "DASHED"}[kind]
     # every crease edge is covered by a score line of its own kind, once
     lines = {k: shapely.union_all([shapely.LineString(xy) for e, xy, _ in scores
                                    if dict(str(v).split("=", 1) for _, v in e.get_xdata("FABKIT"))["kind"] == k])
