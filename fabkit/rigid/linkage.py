@@ -316,6 +316,7 @@ class Linkage:
         if plan.groups is not None:
             data = np.bincount(plan.groups, weights=data)
         matrix = sp.csr_matrix((data, plan.indices, plan.indptr), shape=(self.num_constraints, self.num_variables))
+        matrix.has_canonical_format = True  # the plan's entries are sorted and unique: no scan for it later
         return residual, matrix
 
 

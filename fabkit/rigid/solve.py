@@ -101,6 +101,23 @@ _ANALYSES: dict = {}  # CHOLMOD symbolic factors by sparsity pattern (a few moti
 _MAX_ANALYSES = 8
 
 
+_KEYS: dict = {}  # id(indptr), id(indices) -> (indptr, indices, key): a linkage's pattern arrays, hashed once
+
+
+def _pattern_key(a: sp.spmatrix) -> tuple:
+    """A key of the sparsity pattern of compressed ``a``: its shape and index arrays' hashes, computed
+    once per pair of index arrays (a linkage's Jacobians all share theirs; the arrays are held here,
+    so their ids stay theirs)."""
+    known = _KEYS.get((id(a.indptr), id(a.indices)))
+    if known is not None and known[0] is a.indptr and known[1] is a.indices and known[2][0] == a.shape:
+        return known[2]
+    key = (a.shape, hash(a.indptr.tobytes()), hash(a.indices.tobytes()))
+    if len(_KEYS) >= 4 * _MAX_ANALYSES:
+        _KEYS.pop(next(iter(_KEYS)))
+    _KEYS[(id(a.indptr), id(a.indices))] = (a.indptr, a.indices, key)
+    return key
+
+
 class _Cholmod:
     """CHOLMOD LDL^T of ``A A^T + beta I`` (A (k, l) CSC); ``solve(b)`` with b (k,)."""
 
@@ -108,7 +125,7 @@ class _Cholmod:
         cholmod = _cholmod_module()
         if not a.has_sorted_indices:
             a = a.sorted_indices()
-        key = (a.shape, hash(a.indptr.tobytes()), hash(a.indices.tobytes()))
+        key = _pattern_key(a)
         symbolic = _ANALYSES.get(key)
         if symbolic is None:
             symbolic = cholmod.analyze_AAt(a, mode="simplicial", ordering_method="amd")
@@ -202,7 +219,7 @@ class GramSolver:
 
     def __init__(self, jacobian: sp.csr_matrix) -> None:
         self.J = jacobian.tocsr()
-        self.JT = self.J.T  # a CSC view
+        self.JT = _transposed(self.J)
         self.J_factored, self.JT_factored = self.J, self.JT
         m, n = self.J.shape
         self.m, self.n = m, n
@@ -227,7 +244,7 @@ class GramSolver:
         other = object.__new__(GramSolver)
         other.__dict__.update(self.__dict__)
         other.J = jacobian.tocsr()
-        other.JT = other.J.T
+        other.JT = _transposed(other.J)
         other.exact = False
         other.iterations = 0
         return other
@@ -355,6 +372,14 @@ class GramSolver:
         if self.normal:
             return self.J @ self._solve(v)
         return self._solve(self.J @ v)
+
+
+def _transposed(jacobian: sp.csr_matrix) -> sp.csc_matrix:
+    """``J^T`` as a CSC view of CSR ``J``; sorted (flagged, not scanned) when ``J`` is flagged canonical."""
+    out = jacobian.T
+    if getattr(jacobian, "_has_canonical_format", False):
+        out.has_sorted_indices = True  # J's rows sorted: the columns of J^T are
+    return out
 
 
 def _dot(a: NDArray, b: NDArray) -> float:
