@@ -115,6 +115,10 @@ already is) onto the wrong side of flat, or a hinge beyond +-pi: creases keep th
 PREDICTOR_WEIGHT = 3.05
 """Largest Lagrange weight (in size) of a three-state extrapolation (see ``_predicted_start``)."""
 
+PREDICTOR_JUMP = 2.0
+"""A load step solved from an extrapolated start that lands this many steps (or 5% of the
+targets) past its goal is solved again from the last state."""
+
 PREDICTOR_TURN = 0.25 * np.pi
 """Radians: an extrapolated start that turns a hinge further than this from the last state (or
 through its other face) is not used; the step starts from the last state."""
@@ -455,7 +459,9 @@ def solve_steps(
     x = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)])
     reference = np.zeros(len(model.hinges))
     ratio = 1.0  # load fraction / percent reached, from the last step
-    history: list[tuple[float, NDArray]] = []  # (fraction reached, x) of the last steps
+    # (fraction reached, x) of the last steps, from the flat sheet (near flat, the fold is nearly
+    # linear in percent: the seeded state's successor starts on the line through both)
+    history: list[tuple[float, NDArray]] = [(0.0, x.copy())]
     loads_seen: list[tuple[float, float]] = []  # (fraction reached, load) of the last two steps
     out_x, out_rho, records = [], [], []
     first = True
@@ -471,12 +477,21 @@ def solve_steps(
             reference = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
         else:
             x, reference = _predicted_start(model, history, goal, x, reference)
+        predicted = not first and x is not before[0]
         exact = bool(np.any(np.isclose(p, marks, rtol=0, atol=1e-12)))
         x, reference, lam, reached, iterations, energies, passed = _load_for_percent(
             model, x, reference, goal, lam0, creases, settings, scale,
             PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
         )
         last = records[-1].percent if records else 0.0
+        if predicted and reached - goal > max(PREDICTOR_JUMP * (goal - last / 100), 0.05):
+            # from the extrapolated start the fold jumped far past the goal (over a barrier the path
+            # had not reached: a bistable twist): this step again from the last state
+            x, reference, lam, reached, it, more, passed = _load_for_percent(
+                model, *before, goal, lam0, creases, settings, scale,
+                PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
+            )
+            iterations, energies = iterations + it, energies + more
         retry = refinements < MAX_REFINEMENTS and p - last > 0.5 and lam < MAX_LOAD and not first
         if exact and abs(reached - goal) > 1e-6 and retry:
             # the path turns too sharply for this step: go back and take it in two halves
@@ -506,7 +521,8 @@ def solve_steps(
             )
         ratio = lam / max(reached, 1e-300)
         loads_seen = loads_seen[-1:] + [(reached, lam)]
-        history = history[-2:] + [(reached, x.copy())]
+        # the flat sheet serves the step after the seed only (a linear start from it and the seed)
+        history = [h for h in history[-2:] if h[0] > 0 or len(history) == 1] + [(reached, x.copy())]
         wrong = creases[reference[creases] * np.sign(target[creases]) < -FLIP_TOLERANCE]
         records.append(
             StepRecord(float(100 * reached), energies[-1][-1], iterations, energies,
