@@ -54,7 +54,8 @@ def _cross_matrix(v: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _parts(x: NDArray[np.float64], hinges: NDArray[np.int64]):
     """r_ij, e, r_kl, m, n (3, H) each."""
-    xi, xj, xk, xl = np.moveaxis(x.T[:, hinges.T], 1, 0)  # one gather (3, 4, H)
+    # one gather (3, 4, H); np.take on contiguous rows is several times faster than fancy indexing
+    xi, xj, xk, xl = np.moveaxis(np.take(np.ascontiguousarray(x.T), hinges.T, axis=1), 1, 0)
     r_ij, e, r_kl = xi - xj, xk - xj, xk - xl
     return r_ij, e, r_kl, _cross(r_ij, e), _cross(e, r_kl)
 

@@ -234,8 +234,8 @@ def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray) -> NDArray
 
 def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray, rho: NDArray | None = None) -> float:
     """Total elastic energy (N mm) at positions x (V, 3); ``rho``: its unwrapped hinge angles, if known."""
-    xt = x.T
-    d = xt[:, model.bars[:, 1]] - xt[:, model.bars[:, 0]]
+    ends = np.take(np.ascontiguousarray(x.T), model.bars.T, axis=1)  # (3, 2, B)
+    d = ends[:, 1] - ends[:, 0]
     stretch = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) - model.bar_length
     if rho is None:
         rho = unwrapped_angles(model, x, reference)
@@ -246,8 +246,8 @@ def energy_parts(
     model: BarHinge, x: NDArray, load: Load, reference: NDArray, hessian: bool = True
 ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
     """Energy, gradient over the free dofs (n,), and the free-dof Hessian (n, n) CSC."""
-    xt = x.T
-    d = xt[:, model.bars[:, 1]] - xt[:, model.bars[:, 0]]  # (3, B)
+    ends = np.take(np.ascontiguousarray(x.T), model.bars.T, axis=1)  # (3, 2, B)
+    d = ends[:, 1] - ends[:, 0]  # (3, B)
     length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
     u = d / length
     stretch = length - model.bar_length
