@@ -414,7 +414,12 @@ def _clipped_voronoi(c: NDArray, m: NDArray, free: NDArray, tol: float) -> list:
     return pieces
 
 def invalid_molecules(rings, theta: NDArray, w_slot: NDArray) -> int:
-    """How many vertex-tucking molecules get no valid bisector/Voronoi crease layout.
+    """How many vertex-tucking molecules get no valid bisector/Voronoi crease layout (see below)."""
+    return len(invalid_molecule_vertices(rings, theta, w_slot))
+
+
+def invalid_molecule_vertices(rings, theta: NDArray, w_slot: NDArray, vertices=None) -> NDArray[np.int64]:
+    """The vertices (of ``vertices``, default all) whose molecule gets no valid crease layout.
 
     The polygon of vertex i is rebuilt from its sides alone: side k has length
     w(i, gap k) and direction Phi_k (congruent to the sheet's polygon, maybe mirrored).
@@ -424,8 +429,8 @@ def invalid_molecules(rings, theta: NDArray, w_slot: NDArray) -> int:
     _, _, phi = closure_system(rings, theta)
     side = w_slot[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
     scale = float(rings.lengths.mean())
-    bad = 0
-    for v in range(rings.num_vertices):
+    bad = []
+    for v in range(rings.num_vertices) if vertices is None else np.asarray(vertices).tolist():
         sl = slice(int(rings.offsets[v]), int(rings.offsets[v + 1]))
         s = side[sl]
         if len(s) < 3:
@@ -436,8 +441,9 @@ def invalid_molecules(rings, theta: NDArray, w_slot: NDArray) -> int:
         if _signed_area(corners) < 0:
             corners, mids, free = corners[::-1], np.roll(mids[::-1], -1, axis=0), np.roll(free[::-1], -1)
         parts, valid = vertex_molecule(corners, mids, 1e-7 * scale, free)
-        bad += not valid
-    return bad
+        if not valid:
+            bad.append(v)
+    return np.asarray(bad, dtype=np.int64)
 
 
 def _assign_fans(points: NDArray, edges: dict, tags: dict) -> None:

@@ -20,8 +20,12 @@ phase; the result is projected back onto C x = b to machine precision.
 Then the widths are refined so that every vertex-tucking molecule gets a valid
 (flat-foldable) Voronoi crease layout: the Gabriel condition of its tuck sides,
 quadratic in w, by a sequential LP inside the closure's solution space (see
-``gabriel_refine``); the tuck angles stay fixed (not enforced: the lecture's phi
-conditions on theta, edge splitting).
+``gabriel_refine``). Molecules still invalid are repaired by moving the tuck angles
+and widths together (``repair_molecules``: a local trust-region SQP of LPs that keeps
+both equality systems, re-linearised and restored by Gauss-Newton at every step, and
+every inequality that held). Our molecules keep their creases inside their polygon, so
+the lecture's crease non-intersection and tuck-angle conditions (phi) are replaced by
+this Gabriel condition; edge splitting is not implemented.
 """
 
 from __future__ import annotations
@@ -615,12 +619,26 @@ def layout(surface: Surface, *, convex_paper: bool = True, margin: float = 0.05)
     if len(rings.boundary_vertices) == 0:
         raise InputError("a closed surface has no outside gap: theta cannot close (open it with a cut)")
     theta, theta_res, held = solve_theta(rings, convex_paper=convex_paper)
-    from fabkit.origamizer.crease_pattern import invalid_molecules
+    from fabkit.origamizer.crease_pattern import invalid_molecule_vertices, invalid_molecules
 
     def judge(w: NDArray, w_far: NDArray) -> int:
         return invalid_molecules(rings, theta, Layout(rings, theta, w, w_far, 0.0, 0.0, ()).w_of_slot())
 
     w, w_far, w_res, info = solve_w(rings, theta, margin=margin, blends=(1.0, 0.5, 0.25, 0.0), judge=judge)
+    if info["invalid_molecules"]:
+        n_int = len(rings.interior_edges)
+
+        def invalid_at(th: NDArray, y: NDArray, vertices: NDArray) -> NDArray:
+            far = y[:n_int] + 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * th[:n_int])
+            return invalid_molecule_vertices(rings, th, Layout(rings, th, y, far, 0.0, 0.0, ()).w_of_slot(), vertices)
+
+        theta, w, rinfo = repair_molecules(rings, theta, w, held, invalid_at)
+        w_far = w[:n_int] + 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
+        C, b = theta_matrix(rings)
+        theta_res = float(np.abs(C @ theta - b).max(initial=0.0))
+        A_all, d_all, _ = closure_system(rings, theta)
+        w_res = float(np.abs(A_all @ w - d_all).max(initial=0.0))
+        info = {**info, **rinfo, "invalid_molecules": rinfo["repair_after"]}
     ineq = inequality_report(rings, theta, w, w_far)
     return Layout(rings, theta, w, w_far, theta_res, w_res, held, {**ineq, **info})
 
@@ -637,3 +655,327 @@ def inequality_report(rings: Rings, theta: NDArray, w: NDArray, w_far: NDArray) 
         "Theta_max": float(Theta[use].max(initial=0.0)),
         "min_w": float(min(w.min(initial=np.inf), w_far.min(initial=np.inf))),
     }
+
+
+# ------------------------------------------------------------------ joint theta + w repair
+REPAIR_MARGIN = 2 * GABRIEL_MARGIN
+"""Gabriel margin the joint repair aims for (a little above the refinement's, for slack)."""
+
+
+def _fixed_widths(rings: Rings, delta: NDArray) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray]:
+    """Closure rows kept (2V,), widths fixed (n,) and their values: molecules closure forces to a point.
+
+    ``delta`` (E_int,) = w_far - w. A forced molecule (one face, or a 2-gon of unequal
+    angles) has all its widths 0 (w = 0 at an edge's first end, w = -delta at its second).
+    """
+    forced = _forced_point_vertices(rings)
+    keep = np.ones(2 * rings.num_vertices, dtype=bool)
+    keep[2 * forced] = keep[2 * forced + 1] = False
+    fixed = np.zeros(rings.num_vars, dtype=bool)
+    value = np.zeros(rings.num_vars)
+    for slot in np.flatnonzero(np.isin(rings.vertex, forced)):
+        var = rings.gap_var[slot]
+        fixed[var] = True
+        value[var] = 0.0 if rings.gap_edge[slot] < 0 or rings.gap_sign[slot] > 0 else -delta[var]
+    return keep, fixed, value
+
+
+def project_closure(rings: Rings, theta: NDArray, y: NDArray, iterations: int = 5) -> NDArray:
+    """Widths y (n,) moved least (L2) onto the closure at ``theta``, forced widths held fixed."""
+    n_int = len(rings.interior_edges)
+    delta = 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
+    A, d, _ = closure_system(rings, theta)
+    keep, fixed, value = _fixed_widths(rings, delta)
+    A, d = A[keep], d[keep]
+    y = y.copy()
+    y[fixed] = value[fixed]
+    A_free = A[:, ~fixed].tocsr()
+    d_free = d - A[:, fixed] @ y[fixed]
+    solver = NormalSolver(A_free, eps=1e-12 * float((A_free.multiply(A_free)).sum() / max(A.shape[0], 1)))
+    y[~fixed] = solver.project(y[~fixed], d_free, iterations=iterations)
+    return y
+
+
+@dataclass(frozen=True)
+class _Local:
+    """The slots of a set of vertices and the unknowns a local repair moves (see ``repair_molecules``)."""
+
+    vertices: NDArray[np.int64]  # (Vl,) touched vertices
+    slots: NDArray[np.int64]  # (Sl,) their slots, ring by ring
+    lvar: NDArray[np.int64]  # (Sl,) local index (into allv) of each slot's unknown
+    allv: NDArray[np.int64]  # unknowns appearing in the slots
+    prev: NDArray[np.int64]  # (Sl,) local previous slot in the ring
+    first: NDArray[np.int64]  # (Sl,) local first slot of the ring
+    ring_of: NDArray[np.int64]  # (Sl,) local ring index
+    far: NDArray[np.bool_]
+    sign: NDArray[np.float64]
+    alpha: NDArray[np.float64]
+    ell: NDArray[np.float64]  # (Sl,) edge length at far ends (0 elsewhere)
+    move_theta: NDArray[np.int64]  # local indices (into allv) of the moved tuck angles
+    move_w: NDArray[np.int64]  # local indices of the moved widths
+    triples: NDArray[np.int64]  # (Q, 3) local slot indices (k, k+1, j) of the Gabriel conditions
+    theta_ub: NDArray[np.int64]  # local indices of interior-edge unknowns (|theta| < pi)
+    theta_out: NDArray[np.int64]  # local indices of outside unknowns (theta(i, o) >= pi)
+    turning: NDArray[np.int64]  # local slots whose Theta must lie in [0, pi)
+    tied: NDArray[np.int64]  # local unknowns whose width is -2 l sin(theta / 2) (0 at a forced molecule)
+    tied_ell: NDArray[np.float64]
+    nonneg: NDArray[np.int64]  # local slots whose signed theta must stay >= 0 (see _forced_zero_rows)
+
+
+def _local_problem(rings: Rings, core: NDArray, reach: int, fixed: NDArray[np.bool_],
+                   no_theta: NDArray[np.bool_]) -> _Local:
+    near = np.asarray(core, dtype=np.int64)
+    for _ in range(reach):
+        near = np.unique(rings.vertex[np.isin(rings.gap_var, rings.gap_var[np.isin(rings.vertex, near)])])
+    moved = np.unique(rings.gap_var[np.isin(rings.vertex, near)])
+    touched = np.unique(rings.vertex[np.isin(rings.gap_var, moved)])
+    slots = np.flatnonzero(np.isin(rings.vertex, touched))
+    allv = np.unique(rings.gap_var[slots])
+    lvar = np.searchsorted(allv, rings.gap_var[slots])
+    sizes = np.diff(rings.offsets)[touched]
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    ring_of = np.repeat(np.arange(len(touched)), sizes)
+    first = starts[ring_of]
+    pos = np.arange(len(slots)) - first
+    prev = first + (pos - 1) % sizes[ring_of]
+    far = (rings.gap_edge[slots] >= 0) & (rings.gap_sign[slots] < 0)
+    ell = np.where(far, rings.lengths[np.maximum(rings.gap_edge[slots], 0)], 0.0)
+    move_w = np.searchsorted(allv, moved[~fixed[moved]])
+    move_theta = np.searchsorted(allv, moved[~no_theta[moved]])
+    tri = []
+    free_side = rings.gap_edge[slots] < 0
+    for r in range(len(touched)):
+        a, N = int(starts[r]), int(sizes[r])
+        if N < 3:
+            continue
+        for k in range(N):
+            if free_side[a + k]:
+                continue
+            for j in range(N):
+                if j != k and j != (k + 1) % N:
+                    tri.append((a + k, a + (k + 1) % N, a + j))
+    n_int = len(rings.interior_edges)
+    boundary = np.zeros(rings.num_vertices, dtype=bool)
+    boundary[rings.boundary_vertices] = True
+    turning = np.flatnonzero(_constrained_slots(rings)[slots])
+    # a forced molecule at an edge's second end holds w = w_far - delta = -delta there
+    fslots = np.flatnonzero(np.isin(rings.vertex, _forced_point_vertices(rings)) & (rings.gap_edge >= 0)
+                            & (rings.gap_sign < 0))
+    tied_vars = np.intersect1d(rings.gap_var[fslots], allv)
+    tied = np.searchsorted(allv, tied_vars)
+    tied_ell = rings.lengths[rings.interior_edges[tied_vars]]
+    F = _forced_zero_rows(rings).tocoo()
+    nonneg_slots = np.flatnonzero(np.isin(rings.vertex, np.unique(rings.vertex[np.isin(rings.gap_var, F.col)]))
+                                  & np.isin(rings.gap_var, F.col) & (rings.gap_edge >= 0))
+    nonneg = np.flatnonzero(np.isin(slots, nonneg_slots) & (np.diff(rings.offsets)[rings.vertex[slots]] == 2))
+    return _Local(touched, slots, lvar, allv, prev, first, ring_of, far, rings.gap_sign[slots],
+                  rings.alpha[slots], ell, move_theta, move_w, np.asarray(tri, dtype=np.int64).reshape(-1, 3),
+                  np.flatnonzero(allv < n_int), np.flatnonzero(allv >= n_int), turning, tied, tied_ell, nonneg)
+
+
+def _local_eval(loc: _Local, th: NDArray, yy: NDArray) -> dict:
+    """Batched local quantities: th, yy (B, len(allv)) -> closure (B, 2Vl), ring sums (B, Vl), corners, Theta, w ends."""
+    ts = loc.sign * th[:, loc.lvar]
+    Theta = 0.5 * ts[:, loc.prev] + loc.alpha + 0.5 * ts
+    csum = np.cumsum(Theta, axis=1)
+    base = np.concatenate([np.zeros((len(th), 1)), csum], axis=1)[:, loc.first]
+    phi = csum - base - Theta[:, loc.first]
+    wslot = yy[:, loc.lvar] + np.where(loc.far, 2 * loc.ell * np.sin(0.5 * th[:, loc.lvar]), 0.0)
+    sx, sy = wslot * np.cos(phi), wslot * np.sin(phi)
+    cx, cy = np.cumsum(sx, axis=1), np.cumsum(sy, axis=1)
+    bx = np.concatenate([np.zeros((len(th), 1)), cx], axis=1)[:, loc.first]
+    by = np.concatenate([np.zeros((len(th), 1)), cy], axis=1)[:, loc.first]
+    nv = len(loc.vertices)
+    closure = np.zeros((len(th), 2 * nv))
+    last = np.concatenate([loc.first[np.r_[np.flatnonzero(np.diff(loc.ring_of)) + 1]], [len(loc.slots)]]) - 1
+    closure[:, 0::2] = cx[:, last] - np.concatenate([np.zeros((len(th), 1)), cx[:, last[:-1]]], axis=1)
+    closure[:, 1::2] = cy[:, last] - np.concatenate([np.zeros((len(th), 1)), cy[:, last[:-1]]], axis=1)
+    ring_sum = np.cumsum(ts, axis=1)[:, last]
+    ring_sum = ring_sum - np.concatenate([np.zeros((len(th), 1)), ring_sum[:, :-1]], axis=1)
+    px, py = cx - sx - bx, cy - sy - by  # corner j = sum of the sides before it
+    return {"closure": closure, "ring_sum": ring_sum, "px": px, "py": py, "Theta": Theta, "wslot": wslot,
+            "phi": phi}
+
+
+def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tuple[str, ...],
+                 targets: NDArray, iterations: int = 40) -> tuple[NDArray, NDArray] | None:
+    """One local SQP (SLSQP): move loc's tuck angles and widths so its molecules turn Gabriel."""
+    L = float(rings.lengths.mean())
+    th0, y0 = theta[loc.allv].copy(), y[loc.allv].copy()
+    nt, nw = len(loc.move_theta), len(loc.move_w)
+    x0 = np.concatenate([th0[loc.move_theta], y0[loc.move_w] / L])
+    k, k1, j = loc.triples.T if len(loc.triples) else (np.zeros(0, int),) * 3
+    lim = np.pi - THETA_MARGIN
+    nxt = np.empty_like(loc.prev)
+    nxt[loc.prev] = np.arange(len(loc.prev))
+    adj_a = j == loc.prev[k]
+    adj_b = (j == nxt[k1]) & ~adj_a
+    nxt_k1 = np.where(adj_b, k1, 0)
+
+    def unpack(X):
+        th = np.repeat(th0[None], len(X), axis=0)
+        yy = np.repeat(y0[None], len(X), axis=0)
+        th[:, loc.move_theta] = X[:, :nt]
+        yy[:, loc.move_w] = X[:, nt:] * L
+        yy[:, loc.tied] = -2 * loc.tied_ell * np.sin(0.5 * th[:, loc.tied])
+        return th, yy
+
+    def quantities(X):
+        th, yy = unpack(X)
+        q = _local_eval(loc, th, yy)
+        px, py = q["px"], q["py"]
+        ax, ay = px[:, k] - px[:, j], py[:, k] - py[:, j]
+        bx, by = px[:, k1] - px[:, j], py[:, k1] - py[:, j]
+        sx, sy = px[:, k1] - px[:, k], py[:, k1] - py[:, k]
+        g = (ax * bx + ay * by - REPAIR_MARGIN * (sx * sx + sy * sy)) / (L * L)
+        # a corner next to side k: g = w_adjacent x (a linear form), so the linear form is the
+        # condition (the product has a valley at w_adjacent = 0 that traps a local method)
+        phi = q["phi"]
+        s_len = np.sqrt(sx * sx + sy * sy)
+        ua, va = np.cos(phi[:, j]), np.sin(phi[:, j])  # side j runs from corner j to corner k
+        lin_a = ua * bx + va * by
+        ub, vb = np.cos(phi[:, nxt_k1]), np.sin(phi[:, nxt_k1])  # side k + 1 runs from k + 1 to j
+        lin_b = -(ub * ax + vb * ay)
+        lin_margin = np.sqrt(REPAIR_MARGIN) * s_len
+        g = np.where(adj_a, (lin_a - lin_margin) / L, np.where(adj_b, (lin_b - lin_margin) / L, g))
+        ineq = [q["wslot"] / L, lim - np.abs(th[:, loc.theta_ub])]
+        ineq.append(loc.sign[loc.nonneg] * th[:, loc.lvar[loc.nonneg]])
+        if "convex_paper" in held:
+            ineq.append(th[:, loc.theta_out] - np.pi)
+        if "Theta_range" in held or "Theta_range_inner" in held:
+            T = q["Theta"][:, loc.turning]
+            ineq += [T, lim - T]
+        eq = np.concatenate([q["closure"] / L, q["ring_sum"]], axis=1)
+        return g, np.concatenate(ineq, axis=1), eq
+
+    g0, ineq0, eq0 = quantities(x0[None])
+    g0, ineq0, eq0 = g0[0], ineq0[0], eq0[0]
+    floor = np.minimum(0.0, ineq0) - 1e-12  # hold what holds, never worsen what does not
+    # a corner on a side's end (a zero-width tuck end) is that side's corner: no condition
+    apart = np.ones(len(g0), dtype=bool)
+    if len(g0):
+        th, yy = unpack(x0[None])
+        q = _local_eval(loc, th, yy)
+        px, py = q["px"][0], q["py"][0]
+        apart = np.minimum(np.hypot(px[k] - px[j], py[k] - py[j]), np.hypot(px[k1] - px[j], py[k1] - py[j])) > 1e-7 * L
+    # the target molecules' Gabriel violations are the objective; the others may not worsen
+    on_target = np.isin(loc.vertices[loc.ring_of[k]], targets)
+    apart = apart | adj_a | adj_b  # the linear forms hold no valley: kept even at a zero-width side
+    aim = apart & on_target
+    hold = apart & ~on_target
+    g_floor = np.minimum(0.0, g0[hold]) - 1e-12
+    # independent equality rows (the ring sums of a closed set of edges are dependent)
+    X = np.vstack([x0[None], x0[None] + 1e-7 * np.eye(len(x0))])
+    J_eq = ((quantities(X)[2][1:] - quantities(X)[2][0]) / 1e-7).T
+    from scipy.linalg import qr
+
+    _, R, piv = qr(J_eq.T, pivoting=True, mode="economic")
+    rank = int((np.abs(np.diag(R)) > 1e-8 * max(np.abs(R[0, 0]), 1e-300)).sum()) if R.size else 0
+    rows = np.sort(piv[:rank])
+    h = 1e-7
+
+    def linearise(x):
+        X = np.vstack([x[None], x[None] + h * np.eye(len(x))])
+        g, ineq, eq = quantities(X)
+        G = np.concatenate([g[:, aim], g[:, hold] - g_floor, ineq - floor], axis=1)
+        E = eq[:, rows] - eq0[rows]
+        return G[0], (G[1:] - G[0]).T / h, E[0], (E[1:] - E[0]).T / h
+
+    def restore(x):
+        """Back onto the equalities (Gauss-Newton, least change)."""
+        for _ in range(8):
+            X = np.vstack([x[None], x[None] + h * np.eye(len(x))])
+            E = quantities(X)[2][:, rows] - eq0[rows]
+            if np.abs(E[0]).max(initial=0.0) < 1e-13:
+                break
+            x = x - np.linalg.lstsq(((E[1:] - E[0]) / h).T, E[0], rcond=None)[0]
+        return x
+
+    def state(x):
+        g, ineq, eq = quantities(x[None])
+        hard = (ineq[0] - floor).min(initial=np.inf)
+        return float(np.maximum(0.0, -g[0, aim]).sum()), hard, float(np.abs(eq[0, rows] - eq0[rows]).max(initial=0.0))
+
+    na = int(aim.sum())
+    x = x0.copy()
+    cur = state(x)[0]
+    rho = 0.05
+    it = 0
+    for it in range(1, iterations + 1):
+        if cur <= 0.0:
+            break
+        G, JG, E, JE = linearise(x)
+        # dx (n), s (na) >= 0:  G_aim + J dx + s >= 0;  G_rest + J dx >= 0;  E + JE dx = 0;  |dx| <= rho
+        n = len(x)
+        A_ub = np.vstack([np.hstack([-JG[:na], -np.eye(na)]), np.hstack([-JG[na:], np.zeros((len(G) - na, na))])])
+        c = np.concatenate([np.zeros(n), np.ones(na)])
+        res = linprog(c, A_ub=sp.csr_matrix(A_ub), b_ub=G, A_eq=sp.csr_matrix(np.hstack([JE, np.zeros((len(E), na))])),
+                      b_eq=-E, bounds=[(-rho, rho)] * n + [(0, None)] * na, method="highs")
+        if res.status != 0:
+            rho *= 0.3
+            if rho < 1e-6:
+                break
+            continue
+        trial = restore(x + res.x[:n])
+        new, hard, eqr = state(trial)
+        if hard >= -1e-9 and eqr < 1e-9 and new < cur:
+            x, cur = trial, new
+            rho = min(2 * rho, 1.0)
+        else:
+            rho *= 0.3
+            if rho < 1e-6:
+                break
+    g, ineq, eq = quantities(x[None])
+    ineq = ineq - floor
+    if np.abs(eq[0] - eq0).max(initial=0.0) > 1e-7 or (ineq[0] < -1e-9).any():
+        return None
+    th, yy = unpack(x[None])
+    theta, y = theta.copy(), y.copy()
+    theta[loc.allv], y[loc.allv] = th[0], yy[0]
+    return theta, y
+
+
+def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, ...], invalid_at,
+                     reaches: tuple[int, ...] = (1, 2, 3)) -> tuple[NDArray, NDArray, dict]:
+    """Tuck angles and widths moved together near every invalid vertex-tucking molecule.
+
+    ``invalid_at(theta, y, vertices)`` -> the invalid molecules among ``vertices``. For
+    each, a local SQP (see ``_repair_once``) over the unknowns within ``reach`` rings
+    keeps both linear systems (sum theta, closure) to first order, every inequality that
+    holds (theta ranges, convex paper, Theta ranges, w >= 0 at both tuck ends) and drives
+    the Gabriel violations of the touched molecules to 0; a result is kept only when it
+    leaves fewer invalid molecules among them. Finally theta is projected back onto
+    sum theta = 2 pi - sum alpha and y onto the closure (machine precision).
+    Returns (theta, y, info).
+    """
+    n_int = len(rings.interior_edges)
+    delta = 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
+    _, fixed, _ = _fixed_widths(rings, delta)
+    size = np.diff(rings.offsets)[rings.vertex]
+    boundary = np.zeros(rings.num_vertices, dtype=bool)
+    boundary[rings.boundary_vertices] = True
+    no_theta = np.zeros(rings.num_vars, dtype=bool)
+    bad = list(invalid_at(theta, y, np.arange(rings.num_vertices)))
+    before = len(bad)
+    tried = 0
+    for v in list(bad):
+        for reach in reaches:
+            loc = _local_problem(rings, np.array([v]), reach, fixed, no_theta)
+            now = invalid_at(theta, y, loc.vertices)
+            if v not in set(now.tolist()):
+                break
+            tried += 1
+            out = _repair_once(rings, theta, y, loc, held, now)
+            if out is None:
+                continue
+            after = invalid_at(out[0], out[1], loc.vertices)
+            if len(after) < len(now):
+                theta, y = out
+                if v not in set(after.tolist()):
+                    break
+    if tried:
+        C, b = theta_matrix(rings)
+        theta = NormalSolver(C).project(theta, b)
+        y = project_closure(rings, theta, y)
+    after = len(invalid_at(theta, y, np.arange(rings.num_vertices)))
+    return theta, y, {"repair_before": before, "repair_after": after, "repair_tries": tried}

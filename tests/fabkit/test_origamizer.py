@@ -145,22 +145,23 @@ def test_kawasaki_maekawa_at_molecule_vertices(models, name):
     assert not (set(mae.failing.tolist()) & keep)
     checked = set(kaw.items.tolist()) & keep
     assert len(checked) == len(keep)  # every one of them carries creases and was checked
-    if name in ("grid", "cube_corner", "qbert", "mask"):
+    if name in ("grid", "cube_corner", "qbert", "mask", "dome"):
         assert res.sheet.report["fallback_molecules"] == 0
         assert len(keep) == len(res.sheet.molecule_vertices) > 0
         assert not set(kaw.failing.tolist()) & set(res.sheet.molecule_vertices.tolist())
 
 
 def test_dome_invalid_molecules_exact_count(models):
-    """Known limitation: 5 of the dome's 193 molecules (4-valent interior vertices whose two
-    opposite tuck ends the layout leaves near 0: sliver quadrilaterals with a corner inside a
-    side's diametral disk) have no valid layout for these tuck angles; they are drawn as fans
-    and their 15 fan vertices fail Kawasaki. Everything else holds (the test above)."""
+    """The dome's 193 molecules all get a valid crease layout: the 5 that the widths alone
+    could not make valid (4-valent vertices whose two opposite tuck ends sat near 0: a
+    corner inside a side's diametral disk) are repaired by moving the tuck angles too
+    (``layout.repair_molecules``); no fan fallback, Kawasaki and Maekawa at every molecule vertex."""
     res = models["dome"]
     rep = res.sheet.report
-    assert rep["fallback_molecules"] == 5 and rep["vertex_molecules"] == 193
+    assert rep["fallback_molecules"] == 0 and rep["vertex_molecules"] == 193
+    assert res.layout.inequalities["repair_before"] == 5 and res.layout.inequalities["repair_after"] == 0
     mol = set(res.sheet.molecule_vertices.tolist())
-    assert len(set(checks.kawasaki(res.sheet.cp).failing.tolist()) & mol) == 15
+    assert not set(checks.kawasaki(res.sheet.cp).failing.tolist()) & mol
     assert not set(checks.maekawa(res.sheet.cp).failing.tolist()) & mol
 
 
