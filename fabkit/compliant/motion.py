@@ -168,6 +168,7 @@ def fold(
         "newton_iterations": int(sum(s["newton_iterations"] for s in all_steps)),
         "factorizations": int(counters.get("factorizations", 0)),
         "chord_steps": int(counters.get("chord_steps", 0)),
+        "saddle_escapes": int(counters.get("saddle_escapes", 0)),
         "factorization": counters.get("factorization", "superlu"),
         "flipped_creases": flipped,
         "max_strain": float(strain.max(initial=0.0)),

@@ -112,6 +112,16 @@ LIMIT_SLACK = 1e-4
 """Radians: the line search accepts no step that takes a crease further than this (or than it
 already is) onto the wrong side of flat, or a hinge beyond +-pi: creases keep their signs."""
 
+SADDLE_DECREMENT = 1e-4
+"""A Newton step whose Hessian is indefinite and whose decrement is below this fraction of the
+load's reference energy is near a stationary point that is not a minimum: a saddle."""
+
+SADDLE_KICK = 1e-3
+"""The move off a saddle along its negative curvature, as a fraction of the sheet size."""
+
+MAX_SADDLE_ESCAPES = 3
+"""Escapes from saddles per solve."""
+
 PREDICTOR_WEIGHT = 3.05
 """Largest Lagrange weight (in size) of a three-state extrapolation (see ``_predicted_start``)."""
 
@@ -210,6 +220,9 @@ class Factor:
         self.nnz = -1
         self._pardiso = None
         self._generation = 0
+        self.negatives = 0
+        """Negative eigenvalues of the last matrix factorised (its inertia)."""
+        self.saddle_escapes = 0
 
     def _setup(self, H: sp.csc_matrix) -> None:
         """The ordering of H's pattern and the gather that permutes a same-pattern matrix's data."""
@@ -256,6 +269,7 @@ class Factor:
             except PardisoError as exc:
                 raise RuntimeError(str(exc)) from exc
             self.factorizations += 1
+            self.negatives = self._pardiso.inertia[1]
             return self._generation
         data = np.where(self.gather >= 0, H.data[np.maximum(self.gather, 0)], 0.0)
         if shift:
@@ -265,6 +279,8 @@ class Factor:
         A = sp.csc_matrix((data, self.indices, self.indptr), shape=H.shape)
         lu = spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         self.factorizations += 1
+        # diagonal pivots, no row exchanges: U's diagonal is D of L D L^T, its signs the inertia
+        self.negatives = int(np.count_nonzero(lu.U.diagonal() < 0))
         return lu
 
     def usable(self, lu: object | None) -> bool:
@@ -307,6 +323,7 @@ def _direction(H: sp.csc_matrix, g: NDArray, factor: Factor, mu: float) -> tuple
 def _newton(
     model: BarHinge, x: NDArray, load: Load, reference: NDArray, settings: Newton, scale: float,
     factor: Factor | None = None, chord_first: bool = False, tolerance: float = DECREMENT_TOLERANCE,
+    escapes: int = 0,
 ) -> tuple[NDArray, NDArray, int, list[float], bool]:
     """Minimise the energy from x (V, 3). Returns x, unwrapped angles, iterations, energies, converged.
 
@@ -318,6 +335,9 @@ def _newton(
     ``chord_first``: try the kept factor at x too (x is an equilibrium of a nearby load,
     the kept factor its Hessian's); from a predicted state it fails (the membrane strain
     of the extrapolation changes the Hessian's soft modes), so it is not tried there.
+    A converged state whose last Hessian was indefinite is a saddle: it is left along its
+    negative curvature (:func:`_escape_saddle`, at most ``MAX_SADDLE_ESCAPES`` times; ``escapes``
+    counts those already made).
     """
     free = model.free_dofs
     factor = factor or Factor()
@@ -331,6 +351,7 @@ def _newton(
     last_decrement = np.inf
     chord_ok = chord_first
     it = 0
+    indefinite = False
     while it < settings.max_iterations:
         it += 1
         allowed = max(_limits(model, reference), LIMIT_SLACK) if settings.keep_signs else np.inf
@@ -349,6 +370,8 @@ def _newton(
             mu = 0.0 if shift == mu else shift * 0.1
             if d is None:
                 break
+            # an indefinite Hessian this close to an equilibrium: a saddle (see _escape_saddles)
+            indefinite = factor.negatives > 0 and -0.5 * float(g @ d) <= SADDLE_DECREMENT * e_ref
         # line search (Armijo), with at most a quarter turn of any hinge per iteration
         slope = float(g @ d)
         alpha = 1.0
@@ -399,7 +422,51 @@ def _newton(
             converged = True
             break
     rho = unwrapped_angles(model, x, reference)
+    if converged and indefinite and escapes < MAX_SADDLE_ESCAPES:
+        return _escape_saddle(model, x, rho, load, settings, scale, factor, tolerance, it, energies, escapes)
     return x, rho, it, energies, converged
+
+
+def _escape_saddle(
+    model: BarHinge, x: NDArray, rho: NDArray, load: Load, settings: Newton, scale: float, factor: Factor,
+    tolerance: float, iterations: int, energies: list[float], escapes: int,
+) -> tuple[NDArray, NDArray, int, list[float], bool]:
+    """Leave a saddle of the energy that Newton converged to, along its negative curvature.
+
+    A symmetric pattern (a hypar) can follow a symmetric path that is only a saddle: Newton
+    finds stationary points, and a symmetric state's gradient has no part in the symmetry-
+    breaking mode. Where the Hessian at the converged state has negative eigenvalues (its
+    inertia, from the factorisation), the state moves ``SADDLE_KICK`` of the sheet size along
+    the most negative eigenvector (the sign of lower energy) and is minimised again.
+    """
+    free = model.free_dofs
+    _, g, H = energy_parts(model, x, load, rho)
+    try:
+        lu = factor.factor(H, 0.0)
+    except RuntimeError:
+        return x, rho, iterations, energies, True
+    factor.lu = lu
+    if factor.negatives == 0:
+        return x, rho, iterations, energies, True
+    op = spla.LinearOperator(H.shape, matvec=lambda b: factor.solve(lu, np.asarray(b, dtype=float).ravel()))
+    try:
+        # shift-invert about 0: 'SA' takes the most negative 1 / lambda, a negative eigenvalue's
+        values, vectors = spla.eigsh(H, k=1, sigma=0.0, which="SA", OPinv=op, tol=1e-6, maxiter=300)
+    except (spla.ArpackNoConvergence, ValueError, RuntimeError):
+        return x, rho, iterations, energies, True
+    if not (values < 0).any():
+        return x, rho, iterations, energies, True
+    v = vectors[:, int(np.argmin(values))]
+    dx = np.zeros(3 * model.num_vertices)
+    dx[free] = SADDLE_KICK * scale * v / np.abs(v).max()
+    trials = [x + sign * dx.reshape(-1, 3) for sign in (1.0, -1.0)]
+    angles = [unwrapped_angles(model, y, rho) for y in trials]
+    pick = int(np.argmin([energy(model, y, load, r, r) for y, r in zip(trials, angles)]))
+    factor.saddle_escapes += 1
+    y, r, it, es, converged = _newton(
+        model, trials[pick], load, angles[pick], settings, scale, factor, False, tolerance, escapes + 1
+    )
+    return y, r, iterations + it, energies + es, converged
 
 
 def _limits(model: BarHinge, rho: NDArray) -> float:
@@ -538,6 +605,7 @@ def solve_steps(
         stats["factorizations"] = stats.get("factorizations", 0) + factor.factorizations
         stats["factorization"] = factor.backend
         stats["chord_steps"] = stats.get("chord_steps", 0) + factor.chord_steps
+        stats["saddle_escapes"] = stats.get("saddle_escapes", 0) + factor.saddle_escapes
     return out_x, out_rho, records
 
 

@@ -348,3 +348,38 @@ def test_two_sheets_fold_separately_each_held_by_its_base_face() -> None:
     # each sheet keeps one face flat where it was drawn
     z = m.vertices_coords[-1][:, 2]
     assert np.sum(np.abs(z[:6]) < 1e-12) >= 4 and np.sum(np.abs(z[6:]) < 1e-12) >= 4
+
+
+# ------------------------------------------------------------------ saddles
+def test_a_saddle_of_the_symmetric_path_is_left_for_a_minimum(monkeypatch) -> None:
+    """Origami Simulator's hypar: Newton from the seeded start converges to a symmetric state
+    whose Hessian has a negative eigenvalue (a saddle; checked densely, independently of the
+    factorisation's inertia); the solver leaves it along that mode for a state of lower energy
+    where every eigenvalue is positive."""
+    import warnings
+
+    from fabkit.compliant import solve as S
+    from fabkit.io import read_crease_pattern
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cp = read_crease_pattern(CORPUS / "hypar.svg")
+    model = bar_hinge(cp, Stiffness(), 0)
+    scale = float(np.ptp(cp.vertices_coords, axis=0).max())
+    load = Load(0.05 * model.hinge_target, S.SIGN_GUARD)
+    x0 = S.seed(model, load.rest, scale)
+    r0 = S.unwrapped_angles(model, x0, np.zeros(len(model.hinges)))
+
+    def lowest(x, ref) -> float:
+        _, _, hess = energy_parts(model, x, load, ref)
+        return float(np.linalg.eigvalsh(hess.toarray())[0])
+
+    monkeypatch.setattr(S, "MAX_SADDLE_ESCAPES", 0)
+    xs, rs, _, _, converged = S._newton(model, x0, load, r0, S.Newton(), scale)
+    assert converged and lowest(xs, rs) < -1e-6  # the premise: a saddle
+    monkeypatch.setattr(S, "MAX_SADDLE_ESCAPES", 3)
+    factor = S.Factor()
+    xm, rm, _, _, converged = S._newton(model, x0, load, r0, S.Newton(), scale, factor)
+    assert converged and factor.saddle_escapes >= 1
+    assert lowest(xm, rm) > 0.0
+    assert energy(model, xm, load, rm) < energy(model, xs, load, rs)
