@@ -272,10 +272,17 @@ class GramSolver:
         if self._lu is None:
             return np.zeros_like(b)
         if self.exact:
-            y = self._lu.solve(b)
             if column is None:
-                return y
-            z = self._solved_column(column)
+                return self._lu.solve(b)
+            key = int(np.argmax(column))
+            if key not in self._column_cache and isinstance(self._lu, _Cholmod):
+                # both right-hand sides in one pass over the factor (the same numbers as one by one)
+                both = self._lu.solve(np.column_stack([b, column]))
+                y = np.ascontiguousarray(both[:, 0])
+                z = self._column_cache[key] = np.ascontiguousarray(both[:, 1])
+            else:
+                y = self._lu.solve(b)
+                z = self._solved_column(column)
             return y - z * (_dot(column, y) / (1.0 + _dot(column, z)))
         if column is None:
             apply = self._gram
