@@ -12,6 +12,7 @@ our time to the issue's aims (40 x 40 under 2 s, ~5,000 vertices under 10 s).
     python benchmarks/compliant.py --repeat 3      # best of 3 per size (the machine is shared)
     python benchmarks/compliant.py --patterns      # non-rigid patterns at 90% and 100%: flips, flatness
     python benchmarks/compliant.py --rigid         # Miura-ori against the rigid solver at 30/60/90%
+    python benchmarks/compliant.py --corpus        # every corpus file the rigid model refuses, at 50%
 
 Times are wall and process CPU seconds (the CPU time is the steadier figure on a shared machine).
 """
@@ -70,6 +71,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1, help="runs per size; the best (least CPU) is shown")
     parser.add_argument("--patterns", action="store_true", help="fold the non-rigid patterns instead")
     parser.add_argument("--rigid", action="store_true", help="compare Miura-ori sheets with the rigid solver instead")
+    parser.add_argument("--corpus", action="store_true", help="fold every corpus file the rigid model refuses, at 50%%")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one is not None:
@@ -80,6 +82,9 @@ def main() -> None:
         return
     if args.rigid:
         against_rigid()
+        return
+    if args.corpus:
+        corpus_sweep()
         return
     rows = []
     print(f"compliant fold of Miura-ori n x n to {PERCENT:g}% in {STEPS} load steps (paper)")
@@ -115,6 +120,49 @@ def main() -> None:
                 f"{r['size']} x {r['size']} ({r['vertices']} vertices): wall {r['seconds']:.2f} s, cpu {r['cpu']:.2f} s, "
                 f"aim {aim:g} s, ratio {r['cpu'] / aim:.2f} (cpu)"
             )
+
+
+def corpus_sweep(percent: float = 50.0) -> None:
+    """Every corpus file that imports and that the rigid model refuses, folded compliantly to
+    ``percent`` (what ``fold --model auto`` does with it): folded or refused, flips, strain, time."""
+    import warnings
+    from pathlib import Path
+
+    from fabkit.compliant import fold
+    from fabkit.errors import FabkitError, NotRigidlyFoldable
+    from fabkit.io import read_crease_pattern
+    from fabkit.rigid import fold as rigid_fold
+
+    root = Path(__file__).resolve().parents[1] / "tests" / "data"
+    files = sorted(
+        p for folder in ("corpus", "oripa", "fold") for p in (root / folder).rglob("*")
+        if p.suffix in (".svg", ".cp", ".opx", ".fold")
+    )
+    print(f"{'file':48s} {'result':8s} {'flips':>5} {'strain':>8} {'cpu s':>6}")
+    counts = {"folded": 0, "refused": 0}
+    for path in files:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                cp = read_crease_pattern(path)
+            rigid_fold(cp, percent=percent)
+            continue  # the rigid model folds it: auto never reaches the compliant one
+        except NotRigidlyFoldable:
+            pass
+        except (FabkitError, ValueError):
+            continue  # refused at import or by the rigid model for another reason
+        name = str(path.relative_to(root))
+        c0 = time.process_time()
+        try:
+            m = fold(cp, percent)
+            r = m.report
+            counts["folded"] += 1
+            print(f"{name:48s} {'folded':8s} {len(r['flipped_creases']):>5} {r['max_strain']:>8.1e} "
+                  f"{time.process_time() - c0:>6.1f}", flush=True)
+        except FabkitError as err:
+            counts["refused"] += 1
+            print(f"{name:48s} {'refused':8s} {'':>5} {'':>8} {time.process_time() - c0:>6.1f}  {str(err)[:90]}", flush=True)
+    print(f"rigid refusals at {percent:g}%: {counts['folded']} fold compliantly, {counts['refused']} refused")
 
 
 PATTERNS = {
