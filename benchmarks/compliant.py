@@ -13,6 +13,7 @@ our time to the issue's aims (40 x 40 under 2 s, ~5,000 vertices under 10 s).
     python benchmarks/compliant.py --patterns      # non-rigid patterns at 90% and 100%: flips, flatness
     python benchmarks/compliant.py --rigid         # Miura-ori against the rigid solver at 30/60/90%
     python benchmarks/compliant.py --corpus        # every corpus file the rigid model refuses, at 50%
+    python benchmarks/compliant.py --factor        # one Hessian factorisation per backend and size
 
 Times are wall and process CPU seconds (the CPU time is the steadier figure on a shared machine).
 """
@@ -72,6 +73,7 @@ def main() -> None:
     parser.add_argument("--patterns", action="store_true", help="fold the non-rigid patterns instead")
     parser.add_argument("--rigid", action="store_true", help="compare Miura-ori sheets with the rigid solver instead")
     parser.add_argument("--corpus", action="store_true", help="fold every corpus file the rigid model refuses, at 50%%")
+    parser.add_argument("--factor", action="store_true", help="time one Hessian factorisation per backend and size")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one is not None:
@@ -85,6 +87,9 @@ def main() -> None:
         return
     if args.corpus:
         corpus_sweep()
+        return
+    if args.factor:
+        factor_times(args.sizes)
         return
     rows = []
     print(f"compliant fold of Miura-ori n x n to {PERCENT:g}% in {STEPS} load steps (paper)")
@@ -120,6 +125,45 @@ def main() -> None:
                 f"{r['size']} x {r['size']} ({r['vertices']} vertices): wall {r['seconds']:.2f} s, cpu {r['cpu']:.2f} s, "
                 f"aim {aim:g} s, ratio {r['cpu'] / aim:.2f} (cpu)"
             )
+
+
+def factor_times(sizes: list[int], repeat: int = 5) -> None:
+    """One factorisation of a Miura-ori's Hessian at 30% folded, per backend: best of ``repeat``
+    (CPU ms), with the solve and the Hessian's assembly for scale."""
+    import numpy as np
+
+    from fabkit import pardiso
+    from fabkit.compliant import Stiffness
+    from fabkit.compliant.model import Load, bar_hinge, energy_parts, unwrapped_angles
+    from fabkit.compliant.solve import Factor, seed
+    from fabkit.patterns import miura
+
+    def best(fn) -> float:
+        times = []
+        for _ in range(repeat):
+            c0 = time.process_time()
+            fn()
+            times.append(time.process_time() - c0)
+        return 1000.0 * min(times)
+
+    backends = ["superlu"] + (["pardiso"] if pardiso.available() else [])
+    print(f"{'n':>4} {'dofs':>6} {'nnz':>8} {'hessian ms':>10} " + " ".join(f"{b + ' ms':>11} {'solve':>6}" for b in backends))
+    for size in sizes:
+        model = bar_hinge(miura(size, size, a=20.0, b=20.0, angle=60.0), Stiffness(), 0)
+        x = seed(model, 0.3 * model.hinge_target, 1.0)
+        ref = unwrapped_angles(model, x, np.zeros(len(model.hinges)))
+        load = Load(0.3 * model.hinge_target, 1e5)
+        _, g, hess = energy_parts(model, x, load, ref)
+        row = f"{size:>4} {hess.shape[0]:>6} {hess.nnz:>8} {best(lambda: energy_parts(model, x, load, ref)):>10.1f} "
+        for name in backends:
+            f = Factor(name)
+            f.factor(hess, 0.0)  # the analysis (ordering) once, as in a solve
+            factor_ms = best(lambda: f.factor(hess, 0.0))
+            lu = f.factor(hess, 0.0)
+            row += f"{factor_ms:>11.1f} {best(lambda: f.solve(lu, g)):>6.1f} "
+        print(row, flush=True)
+    if "pardiso" not in backends:
+        print("pardiso: MKL does not load here (pip install 'fabkit[pardiso]')")
 
 
 def corpus_sweep(percent: float = 50.0) -> None:
