@@ -881,9 +881,14 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
         E = eq[:, rows] - eq0[rows]
         return G[0], (G[1:] - G[0]).T / h, E[0], (E[1:] - E[0]).T / h
 
-    def restore(x):
-        """Back onto the equalities (Gauss-Newton, least change)."""
-        for _ in range(8):
+    def restore(x, pinv):
+        """Back onto the equalities (Newton steps, least change, the step's pseudo-inverse Jacobian)."""
+        for _ in range(12):
+            E = quantities(x[None])[2][0, rows] - eq0[rows]
+            if np.abs(E).max(initial=0.0) < 1e-13:
+                return x
+            x = x - pinv @ E
+        for _ in range(4):  # slow convergence: full Newton steps
             X = np.vstack([x[None], x[None] + h * np.eye(len(x))])
             E = quantities(X)[2][:, rows] - eq0[rows]
             if np.abs(E[0]).max(initial=0.0) < 1e-13:
@@ -901,26 +906,35 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
     cur = state(x)[0]
     rho = 0.05
     it = 0
+    pinv = None
     for it in range(1, iterations + 1):
         if cur <= 0.0:
             break
-        G, JG, E, JE = linearise(x)
+        if pinv is None:
+            G, JG, E, JE = linearise(x)
+            pinv = np.linalg.pinv(JE, rcond=1e-10)
+            JG[np.abs(JG) < 1e-12] = 0.0
         # dx (n), s (na) >= 0:  G_aim + J dx + s >= 0;  G_rest + J dx >= 0;  E + JE dx = 0;  |dx| <= rho
+        # (only the rows a step within the trust region can violate)
         n = len(x)
-        A_ub = np.vstack([np.hstack([-JG[:na], -np.eye(na)]), np.hstack([-JG[na:], np.zeros((len(G) - na, na))])])
+        rest = na + np.flatnonzero(G[na:] < rho * np.abs(JG[na:]).sum(axis=1) * 1.5)
+        A_ub = sp.vstack([sp.hstack([sp.csr_matrix(-JG[:na]), -sp.identity(na)]),
+                          sp.hstack([sp.csr_matrix(-JG[rest]), sp.csr_matrix((len(rest), na))])]).tocsr()
         c = np.concatenate([np.zeros(n), np.ones(na)])
-        res = linprog(c, A_ub=sp.csr_matrix(A_ub), b_ub=G, A_eq=sp.csr_matrix(np.hstack([JE, np.zeros((len(E), na))])),
+        res = linprog(c, A_ub=A_ub, b_ub=np.concatenate([G[:na], G[rest]]),
+                      A_eq=sp.hstack([sp.csr_matrix(JE), sp.csr_matrix((len(E), na))]).tocsr(),
                       b_eq=-E, bounds=[(-rho, rho)] * n + [(0, None)] * na, method="highs")
         if res.status != 0:
             rho *= 0.3
             if rho < 1e-6:
                 break
             continue
-        trial = restore(x + res.x[:n])
+        trial = restore(x + res.x[:n], pinv)
         new, hard, eqr = state(trial)
         if hard >= -1e-9 and eqr < 1e-9 and new < cur:
             x, cur = trial, new
             rho = min(2 * rho, 1.0)
+            pinv = None
         else:
             rho *= 0.3
             if rho < 1e-6:
