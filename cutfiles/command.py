@@ -78,6 +78,11 @@ def cut_command(
         from thick_panels.panels import panel_tolerance
 
         motion = motion_to_percent(data, percent)
+        if "fabkit:origamizer_faces" in motion.crease_pattern.metadata:  # an origamized fold
+            from fabkit.origamizer.folded import surface_panels, surface_panels_note
+
+            motion, info = surface_panels(motion)  # its surface faces are the parts; the tucks are paper
+            yield surface_panels_note(info)
         cp = motion.crease_pattern
         worst = panel_fit(motion, tol_mm)  # refuses a panel bent beyond the tolerance, naming it
         yield f"fold: {len(motion.percents)} states up to {float(motion.percents[-1]):.1f}%" + (

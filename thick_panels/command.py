@@ -85,6 +85,11 @@ def panels_command(
     tol_mm = panel_tol_mm(panel_tol)
     source_obj = read(source)
     motion = motion_to_percent(source_obj, percent, frames=samples)
+    if "fabkit:origamizer_faces" in motion.crease_pattern.metadata:  # an origamized fold
+        from fabkit.origamizer.folded import surface_panels, surface_panels_note
+
+        motion, info = surface_panels(motion)  # its surface faces are the panels; the tucks are paper
+        yield surface_panels_note(info)
     worst = panel_fit(motion, tol_mm)
     with panel_tolerance(tol_mm):
         yield from _panels_work(

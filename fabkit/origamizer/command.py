@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
 
 import numpy as np
 
 from fabkit.errors import InputError
 
 
-def parse_cut(text: Optional[str]) -> object:
+def parse_cut(text: str | None) -> object:
     """``--cut``: None, ``"auto"`` or ``"V1,V2,...;W1,W2,..."`` -> vertex paths."""
     if text is None:
         return None
@@ -80,8 +80,8 @@ def origamize(surface, *, cut=None, margin: float = 0.05, where: str = "mesh", p
     return Result(disk, lay, sheet, summary)
 
 
-def run(mesh: Path, output: Path, *, folded: Optional[Path] = None, svg: Optional[Path] = None,
-        png: Optional[Path] = None, cut: Optional[str] = None, margin: float = 0.05) -> Iterator[str]:
+def run(mesh: Path, output: Path, *, folded: Path | None = None, svg: Path | None = None,
+        png: Path | None = None, cut: str | None = None, margin: float = 0.05) -> Iterator[str]:
     """Run Origamizer on ``mesh``; yields the summary lines."""
     from fabkit.io import write
     from fabkit.origamizer.mesh import read_mesh
@@ -105,26 +105,32 @@ def run(mesh: Path, output: Path, *, folded: Optional[Path] = None, svg: Optiona
     surface = read_mesh(mesh)
     result = origamize(surface, cut=parse_cut(cut), margin=margin, where=str(mesh), progress=progress)
     s = result.summary
-    write(output, result.sheet.cp)
+    sheet = result.sheet
     state = None
     fold_report: dict = {}
     if folded is not None or png is not None:
-        from fabkit.origamizer.folded import fold
+        from fabkit.origamizer.folded import fold_sheet, tuck_metadata
 
         progress("folded form")
-        state, fold_report = fold(result.surface, result.layout, result.sheet)
+        out = fold_sheet(result.surface, result.layout, result.sheet)
+        # the sheet that folds: with the bend creases of the tuck ends that bend
+        sheet, state, fold_report = out.sheet, out.state, out.report
+        state = tuck_metadata(state, sheet, fold_report)
+    write(output, sheet.cp if state is None else state.crease_pattern)
     if folded is not None:
         write(folded, state)
     name = Path(mesh).name
     if svg is not None or png is not None:
-        from fabkit.render import render_crease_pattern, render_folded
+        from fabkit.render import render_crease_pattern
 
         for path in (svg, png):
             if path is not None:
-                render_crease_pattern(result.sheet.cp, path, title=f"{name} (origamized)")
+                render_crease_pattern(sheet.cp, path, title=f"{name} (origamized)")
         if png is not None and state is not None:
-            render_folded(state, Path(png).with_name(Path(png).stem + "-folded.png"), title=f"{name} (folded)",
-                          show_percent=False)
+            from fabkit.origamizer.folded import render_tucks
+
+            render_tucks(result.surface, sheet, state, Path(png).with_name(Path(png).stem + "-folded.png"),
+                         title=f"{name} (folded: surface faces, tucks behind)")
     parts = [
         f"{s['faces']} faces" + (f" (cut along {s['cut_edges']} edges)" if s["cut_edges"] else "")
         + (f", {s['split_faces']} non-convex faces split" if s["split_faces"] else ""),
@@ -137,11 +143,27 @@ def run(mesh: Path, output: Path, *, folded: Optional[Path] = None, svg: Optiona
         f"efficiency {s['efficiency']:.3f} (surface {s['surface_area']:.4g} / paper {s['area_paper']:.4g})",
     ]
     if fold_report:
-        parts.append(
-            f"folded: faces exact to {fold_report['face_copy_error']:.1e}, edge tucks {fold_report['edge_tuck_strain']:.1e}, "
-            f"vertex tucks approximate (strain {fold_report['vertex_molecule_strain']:.2g}), "
-            f"{fold_report['penetrating_segments']} tuck segments cross the surface, "
-            f"{fold_report['tuck_points_in_front']} tuck points in front of their faces"
-        )
+        parts.append(fold_summary(fold_report))
     shown = ", ".join(str(p) for p in (output, folded, svg, png) if p is not None)
     yield f"{mesh}: origamized: " + "; ".join(parts) + f" -> {shown}"
+
+
+def fold_summary(rep: dict) -> str:
+    """One clause on the folded form: isometry, what stays inexact and why, penetration, tuck depth."""
+    inexact = rep["inexact_vertex_molecules"]
+    n_bad = len(inexact["fallback"]) + len(inexact["no_closure"])
+    exact = rep["vertex_molecules_folded"] - n_bad
+    why = []
+    if inexact["no_closure"]:
+        why.append(f"{len(inexact['no_closure'])} whose tuck ends admit no closing ridge tree")
+    if inexact["fallback"]:
+        why.append(f"{len(inexact['fallback'])} without a valid Voronoi layout")
+    return (
+        f"folded: faces exact to {rep['face_copy_error']:.1e}, edge tucks {rep['edge_tuck_strain']:.1e}; "
+        f"vertex tucks {exact} of {rep['vertex_molecules_folded']} isometric"
+        + (f" (not: {', '.join(why)}; worst strain {rep['vertex_molecule_strain']:.2g})" if n_bad else "")
+        + f", {rep['bent_tuck_ends']} of {rep['tuck_ends']} tuck ends bent ({2 * rep['bent_tuck_ends']} bend creases); "
+        f"penetration: {rep['penetrating_segments']} tuck segments through the surface, "
+        f"{rep['surface_edges_through_tucks']} surface edges through tucks, {rep['tuck_crossings']} tuck crossings, "
+        f"{rep['tuck_points_in_front']} tuck points in front; tuck depth {rep['tuck_depth']:.3g}"
+    )

@@ -75,7 +75,7 @@ def _rot(v: NDArray, angle) -> NDArray:
 
 def _signed_area(p: NDArray) -> float:
     x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return 0.5 * float(x[:-1] @ y[1:] - x[1:] @ y[:-1] + x[-1] * y[0] - x[0] * y[-1])
 
 
 def surface_fold_angles(surface: Surface, he: HalfEdges) -> NDArray[np.float64]:

@@ -1,19 +1,46 @@
-"""Folded form of an origamized sheet: faces at their 3D places, tucks behind the surface.
+"""Folded form of an origamized sheet: faces at their 3D places, tucks folded behind the surface.
 
-Face copies go exactly onto their surface faces. Every edge-tucking molecule folds
-flat (axis +pi) onto its tuck proxy: the half-plane through the surface edge that
-bisects the back-side angle between its two faces; the half trapezoid there is an
-exact isometric copy. The vertex-tucking molecule's inner vertices (ridge nodes) start
-behind the vertex at their distance from the corners and are relaxed toward the
-sheet's lengths (the corner and axis points held): this part is approximate, its
-largest relative length error is reported (``vertex_molecule_strain``); the tuck
-proxies and crimps of Tachi's vertex tucks are not modelled.
+Face copies go exactly onto their surface faces. Every edge-tucking molecule folds flat
+(axis +pi) onto its tuck proxy, the half-plane through the surface edge that bisects the
+back-side wedge of its two faces: an exact isometric copy, and the plane where the volume
+trims of the two faces' thick panels meet.
 
-:func:`penetrations` counts tuck segments that cross a surface face (and tuck points
-in front of a face at their own vertex).
+A vertex-tucking molecule of vertex i folds with all its corner copies at x_i. Its pieces
+are triangles (corner c, ridge node q_a, ridge node q_b); the triangles on either side of a
+ridge are mirror images (Voronoi nodes are equidistant from their corners), so they fold
+onto one 3D triangle (x_i, Q_a, Q_b): the ridge is flat and the molecule becomes a tree of
+doubled pages hinged along x_i Q, the fan creases turning between pages (crimps) by free
+angles. Isometry asks |Q - x_i| = |q - c| and |Q_a - Q_b| = |q_a - q_b| with the leaves at
+the tuck ends A (the axis ends): a spherical tree about x_i with fixed arc lengths, which is
+over-determined by one per trivalent tree when the tuck ends stay in their proxies. The
+freedom comes from the tuck ends: each end may bend along a crease pair (corner P_i to a
+point b of the axis, and its mirror Q_i to b; Kawasaki holds at b by symmetry), turning the
+end triangle (x_i, A, b) about the line x_i b. Per molecule a small least-squares solve
+(scipy ``least_squares``, analytic Jacobian) over the ridge nodes, the bend angles and where
+the bends meet the axis, without bends first, then with; restarts from perturbed starts. The
+molecules are independent (the edge tucks stay on their bisecting proxies), and the bend
+creases exist only where a bend is used: :func:`fold_sheet` returns the sheet with them.
+
+The chosen fold of a molecule is the one with the fewest points in front of the surface and
+crossings (its pieces, its tuck ends, the faces at the vertex), then exact. What stays
+inexact is reported, never hidden: ``vertex_molecule_strain`` (largest relative side-length
+error of a vertex piece) and ``inexact_vertex_molecules`` by reason (``fallback``: the crease
+pattern's molecule had no valid Voronoi layout, its ridges are not mirror lines;
+``no_closure``: no closing tree was found hidden behind the surface, e.g. the cube corner,
+whose tuck ends lean out of the cube at any proxy: the lecture's tuck-angle condition, which
+the layout does not impose).
+
+:func:`penetrations` checks that tucks stay behind the surface: tuck points in front of their
+own vertex's star, tuck segments crossing a surface face, surface edges crossing a tuck
+piece, tuck segments crossing another tuck piece; :func:`tuck_depth` the largest distance of
+a tuck point from the surface. :func:`surface_panels` hands the surface faces of a folded
+form on to thick panels (``fabkit panels``, ``fabkit cut``).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +49,12 @@ from fabkit.model import FoldedState
 from fabkit.origamizer.crease_pattern import KIND_EDGE, KIND_FACE, KIND_VERTEX, Sheet, surface_fold_angles
 from fabkit.origamizer.layout import Layout
 from fabkit.origamizer.mesh import Surface
+
+BEND_AT = (0.02, 0.49)
+"""Where a tuck end's bend crease may meet the axis: this range of shares of the axis from the
+vertex end (below one half, so the bends of an axis's two ends never cross)."""
+EXACT = 1e-9
+"""Largest side-length error, relative to the mean surface edge, of a piece counted as exact."""
 
 
 def vertex_normals(surface: Surface, face_normals: NDArray) -> NDArray:
@@ -32,112 +65,545 @@ def vertex_normals(surface: Surface, face_normals: NDArray) -> NDArray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
 
 
-def tuck_directions(surface: Surface, he, face_normals: NDArray) -> NDArray:
-    """Unit direction (E, 3) behind each interior edge that bisects its back-side angle, normal to the edge."""
+def proxy_frames(surface: Surface, he, face_normals: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Tuck proxy frame of every edge: bisector ``t0`` (E, 3) of the back-side wedge, normal to the
+    edge, ``b0`` = d x t0 (E, 3) with d the edge's unit direction (first to second end), and the
+    half wedge angle (E,) rad between t0 and either face (0 on boundary edges)."""
     x = surface.vertices
-    out = np.zeros((len(he.edges), 3))
+    n_e = len(he.edges)
+    t0, b0, half = np.zeros((n_e, 3)), np.zeros((n_e, 3)), np.zeros(n_e)
     h = np.flatnonzero(he.twin >= 0)
     e = he.edge[h]
     d = x[he.edges[e, 1]] - x[he.edges[e, 0]]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    b = -(face_normals[he.face[h]] + face_normals[he.face[he.twin[h]]])
+    nf, ng = face_normals[he.face[h]], face_normals[he.face[he.twin[h]]]
+    b = -(nf + ng)
     b -= np.einsum("ij,ij->i", b, d)[:, None] * d
     length = np.linalg.norm(b, axis=1, keepdims=True)
     # faces folded flat onto each other (back angle 0 or 2 pi): fall back to -normal of one face
-    fallback = -face_normals[he.face[h]]
-    b = np.where(length > 1e-9, b / np.maximum(length, 1e-300), fallback)
-    out[e] = b
-    return out
+    b = np.where(length > 1e-9, b / np.maximum(length, 1e-300), -nf)
+    # direction into face f from the edge, normal to it: n_f x (origin -> target of h)
+    hd = x[he.target[h]] - x[he.origin[h]]
+    into = np.cross(nf, hd / np.linalg.norm(hd, axis=1, keepdims=True))
+    t0[e], b0[e] = b, np.cross(d, b)
+    half[e] = np.arccos(np.clip(np.einsum("ij,ij->i", b, into), -1.0, 1.0))
+    return t0, b0, half
 
 
-def fold(surface: Surface, lay: Layout, sheet: Sheet, *, iterations: int = 200) -> tuple[FoldedState, dict]:
-    """The folded state of ``sheet`` and a report (``vertex_molecule_strain``, ``penetrating_segments``)."""
-    he = surface.halfedges()
+def tuck_directions(surface: Surface, he, face_normals: NDArray) -> NDArray:
+    """Unit direction (E, 3) behind each interior edge that bisects its back-side angle, normal to the edge."""
+    return proxy_frames(surface, he, face_normals)[0]
+
+
+def _pairs_of_pieces(faces: list) -> NDArray:
+    """Every vertex pair (P, 2) of the given polygons (a triangle's sides; all pairs of a larger
+    polygon, so that it is rigid in 3D), each pair once."""
+    out = [(face[a], face[b]) for face in faces for a in range(len(face)) for b in range(a + 1, len(face))]
+    if not out:
+        return np.zeros((0, 2), dtype=np.int64)
+    return np.unique(np.sort(np.asarray(out, dtype=np.int64), axis=1), axis=0)
+
+
+def _rotate(v: NDArray, axis: NDArray, angle: NDArray) -> NDArray:
+    """Rodrigues: rows of ``v`` (K, 3) turned by ``angle`` (K,) about unit ``axis`` (K, 3)."""
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    return v * c + np.cross(axis, v) * s + axis * np.einsum("ij,ij->i", axis, v)[:, None] * (1 - c)
+
+
+@dataclass(frozen=True)
+class TuckEnds:
+    """Every tuck end (an axis point m of vertex i on edge e) folded at the bisecting proxy.
+
+    ``point`` (A,) CP vertex, ``far`` (A,) CP vertex at the axis's other end (axis point or
+    corner), ``origin`` (A, 3) x_i, ``start`` (A, 3) folded position of m, ``far_pos`` (A, 3)
+    folded position of the far end (a bend point b = m + s (far - m) folds to
+    start + s (far_pos - start)), ``far_origin`` (A, 3) the edge's other vertex x_j.
+    """
+
+    point: NDArray[np.int64]
+    far: NDArray[np.int64]
+    origin: NDArray[np.float64]
+    start: NDArray[np.float64]
+    far_pos: NDArray[np.float64]
+    far_origin: NDArray[np.float64]
+
+
+def tuck_ends(surface: Surface, lay: Layout, sheet: Sheet, he, normals: NDArray) -> TuckEnds:
+    """The tuck ends of ``sheet`` on bisecting proxies (see :class:`TuckEnds`)."""
+    x = surface.vertices
     rings = lay.rings
+    t0 = tuck_directions(surface, he, normals)
+    point = np.flatnonzero(sheet.vertex_role == "axis")
+    edge = sheet.edge_of_axis_point[point]
+    i = sheet.vertex_anchor[point]
+
+    def end(i_: NDArray, e_: NDArray) -> NDArray:
+        a, b = he.edges[e_, 0], he.edges[e_, 1]
+        var = rings.edge_var[e_]
+        first = i_ == a
+        j = np.where(first, b, a)
+        theta = lay.theta[var] * np.where(first, 1.0, -1.0)
+        w = np.where(first, lay.w[var], lay.w_far[var])
+        ed = x[j] - x[i_]
+        ed /= np.linalg.norm(ed, axis=1, keepdims=True)
+        return x[i_] + 0.5 * w[:, None] * (-np.sin(0.5 * theta)[:, None] * ed + np.cos(0.5 * theta)[:, None] * t0[e_])
+
+    start = end(i, edge)
+    j = np.where(he.edges[edge, 0] == i, he.edges[edge, 1], he.edges[edge, 0])
+    far_pos = end(j, edge)
+    # the axis's far end in the sheet: the CP vertex across the one 'axis' crease at m
+    cp = sheet.cp
+    axis_edges = cp.edges_vertices[sheet.tags == "axis"]
+    other = {}
+    for a, b in axis_edges:
+        other.setdefault(int(a), []).append(int(b))
+        other.setdefault(int(b), []).append(int(a))
+    far = np.array([other.get(int(m), [-1])[0] for m in point], dtype=np.int64)
+    return TuckEnds(point, far, x[i], start, far_pos, x[j])
+
+
+@dataclass(frozen=True)
+class MoleculeFold:
+    """One vertex-tucking molecule folded: positions of its points, bend angles of its tuck ends."""
+
+    points: NDArray[np.int64]
+    positions: NDArray[np.float64]
+    ends: NDArray[np.int64]  # indices into TuckEnds
+    bends: NDArray[np.float64]  # (len(ends),) rad, 0 where not bent
+    at: NDArray[np.float64]  # (len(ends),) share of the axis where each bend crease meets it
+    error: float  # largest side-length error of its pieces, relative to the mean surface edge
+    in_front: int  # its points in front of the vertex's star
+
+
+def _molecule_problem(faces: list, role: NDArray, ends_of: dict, flat: NDArray):
+    """Pairs (P, 2) and rest lengths of a molecule's pieces, its inner points and its tuck ends."""
+    pairs = _pairs_of_pieces(faces)
+    rest = np.linalg.norm(flat[pairs[:, 1]] - flat[pairs[:, 0]], axis=1)
+    pts = np.unique(np.concatenate([np.asarray(f) for f in faces]))
+    inner = pts[(role[pts] != "corner") & (role[pts] != "axis")]
+    leaves = pts[role[pts] == "axis"]
+    ends = np.array([ends_of[int(m)] for m in leaves], dtype=np.int64)
+    return pairs, rest, inner, leaves, ends
+
+
+def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
+                  scale: float, start_dir, front, *, restarts: int = 6, seed: int = 0,
+                  max_nfev: int = 80, star: NDArray | None = None) -> MoleculeFold:
+    """Fold one molecule (its CP faces ``faces``) with corners at ``X``: the ridge nodes and, where
+    needed, the bend angles of its tuck ends, by least squares over restarts.
+
+    ``start_dir(points)`` gives a first direction (K, 3) of every inner point from X;
+    ``front(points, positions)`` counts the points in front of the vertex's star, ``star`` (T, 3, 3)
+    the surface's triangles at the vertex (crossings of the molecule and its tuck ends with them
+    and with each other count as in front: :func:`_local_crossings`). Without bends
+    first (the tuck ends stay in their proxies); with bends when that does not close exactly
+    and behind. The best candidate has the fewest points in front and crossings (none: behind),
+    then is exact (error <= EXACT).
+    """
+    from scipy.optimize import least_squares
+
+    pairs, rest, inner, leaves, ends_k = _molecule_problem(faces, role, ends_of, flat)
+    n_in, n_end = len(inner), len(leaves)
+    index = {int(p): k for k, p in enumerate(inner)}
+    leaf_index = {int(p): k for k, p in enumerate(leaves)}
+    corner_pts = np.unique([v for f in faces for v in f if role[v] == "corner"])
+    radius = np.array([np.min(np.linalg.norm(flat[corner_pts] - flat[p], axis=1)) if len(corner_pts) else 0.0
+                       for p in inner])
+    A0 = ends.start[ends_k] - X
+    run = ends.far_pos[ends_k] - ends.start[ends_k]
+
+    def leaves_at(g: NDArray, share: NDArray) -> NDArray:
+        axis = A0 + share[:, None] * run
+        axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
+        return _rotate(A0, axis, g) + X
+    kind = np.zeros(pairs.shape, dtype=np.int64)  # 0 fixed corner, 1 inner, 2 leaf
+    slot = np.zeros(pairs.shape, dtype=np.int64)
+    for r in range(len(pairs)):
+        for c in range(2):
+            p = int(pairs[r, c])
+            if p in index:
+                kind[r, c], slot[r, c] = 1, index[p]
+            elif p in leaf_index:
+                kind[r, c], slot[r, c] = 2, leaf_index[p]
+    live = (kind > 0).any(axis=1)
+    pairs, rest, kind, slot = pairs[live], rest[live], kind[live], slot[live]
+    apart = float(rest[~live].max(initial=0.0)) / scale  # two corners of one piece, both at X
+
+    def place(z: NDArray, bend: bool) -> tuple[NDArray, NDArray]:
+        if not bend:
+            return X + scale * z[: 3 * n_in].reshape(-1, 3), A0 + X
+        g, share = z[3 * n_in: 3 * n_in + n_end], z[3 * n_in + n_end:]
+        return X + scale * z[: 3 * n_in].reshape(-1, 3), leaves_at(g, share)
+
+    row_of = np.where(kind == 1, slot, np.where(kind == 2, n_in + slot, n_in + n_end))
+
+    def coords(z, bend):
+        q, leaf = place(z, bend)
+        table = np.concatenate([q, leaf, X[None, :]])
+        return table[row_of], leaf
+
+    def fun(z, bend):
+        P, _ = coords(z, bend)
+        return (np.linalg.norm(P[:, 1] - P[:, 0], axis=1) - rest) / scale
+
+    def jac(z, bend):
+        P, _ = coords(z, bend)
+        d = P[:, 1] - P[:, 0]
+        n = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None] / scale
+        J = np.zeros((len(pairs), len(z)))
+        rows = np.arange(len(pairs))
+        for c, sign in ((0, -1.0), (1, 1.0)):
+            m = kind[:, c] == 1
+            for a in range(3):
+                np.add.at(J, (rows[m], 3 * slot[m, c] + a), sign * scale * n[m, a])
+            if bend:
+                m = kind[:, c] == 2
+                k = slot[m, c]
+                g, share = z[3 * n_in: 3 * n_in + n_end], z[3 * n_in + n_end:]
+                h = 1e-7
+                dg = (leaves_at(g + h, share) - leaves_at(g - h, share)) / (2 * h)
+                ds = (leaves_at(g, share + h) - leaves_at(g, share - h)) / (2 * h)
+                np.add.at(J, (rows[m], 3 * n_in + k), sign * np.einsum("ij,ij->i", n[m], dg[k]))
+                np.add.at(J, (rows[m], 3 * n_in + n_end + k), sign * np.einsum("ij,ij->i", n[m], ds[k]))
+        return J
+
+    rng = np.random.default_rng(seed)
+    best = None
+    first = start_dir(inner) if n_in else np.zeros((0, 3))
+    # a symmetric start (the grid's square molecule) is a critical point: nudge it
+    first = first + 1e-3 * rng.standard_normal(first.shape)
+    for attempt in range(restarts + 1):
+        for bend in ((False, True) if attempt == 0 else (True,)):
+            lo_s, hi_s = BEND_AT
+            if attempt == 0:
+                dirs = first
+                g0, s0 = np.zeros(n_end), np.full(n_end, hi_s - 0.05)
+            else:
+                dirs = first + 0.6 * rng.standard_normal(first.shape)
+                dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-300)
+                g0, s0 = rng.uniform(-np.pi, np.pi, n_end), rng.uniform(lo_s, hi_s, n_end)
+            # unknowns: inner points from X in units of the mean edge, bend angles, bend places
+            z0 = np.concatenate([(radius[:, None] * dirs / scale).ravel()] + ([g0, s0] if bend else []))
+            n_free = 3 * n_in + (n_end if bend else 0)
+            lo = np.concatenate([np.full(n_free, -np.inf), np.full(len(z0) - n_free, lo_s)])
+            hi = np.concatenate([np.full(n_free, np.inf), np.full(len(z0) - n_free, hi_s)])
+            if len(pairs) and len(z0):
+                res = least_squares(fun, z0, jac=jac, args=(bend,), method="trf", tr_solver="exact",
+                                    bounds=(lo, hi), ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_nfev)
+                z = res.x
+            else:
+                z = z0
+            err = max(apart, float(np.abs(fun(z, bend)).max(initial=0.0)) if len(pairs) else 0.0)
+            q, leaf = place(z, bend)
+            pts = np.concatenate([inner, leaves])
+            pos = np.concatenate([q, leaf])
+            g = z[3 * n_in: 3 * n_in + n_end] if bend else np.zeros(n_end)
+            share = z[3 * n_in + n_end:] if bend else np.zeros(n_end)
+            through, crossing = _local_crossings(faces, role, X, inner, q, leaves, leaf, ends, ends_k,
+                                                 share if bend else None, star)
+            n_front = int(front(pts, pos)) + through
+            g = np.where(np.abs(g) > 1e-12, np.mod(g + np.pi, 2 * np.pi) - np.pi, 0.0)
+            # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
+            # then the fewest tuck crossings
+            key = (n_front, err > EXACT, crossing, err if err > EXACT else float(np.abs(g).sum()))
+            if best is None or key < best[0]:
+                best = (key, MoleculeFold(pts, pos, ends_k, g, share, err, n_front))
+            if err <= EXACT and n_front == 0 and crossing == 0:
+                return best[1]
+    return best[1]
+
+
+def _local_crossings(faces: list, role: NDArray, X: NDArray, inner: NDArray, q: NDArray, leaves: NDArray,
+                     leaf: NDArray, ends: TuckEnds, ends_k: NDArray, share: NDArray | None,
+                     star: NDArray | None) -> int:
+    """(through a face, crossing a tuck): segments of one molecule's neighbourhood that cross a
+    surface face at the vertex (``star``), and that cross one of its tuck triangles strictly (sharing
+    no point): the molecule's pieces, its tuck ends (end triangle x_i A b and the rest of the
+    tuck's plane, x_i b x_j and x_j b A_far; unbent: x_i A A_far, x_i A_far x_j). Pairs that this
+    molecule's fold cannot change (unbent tucks, faces) are not counted."""
+    pts: list[NDArray] = [X]
+    ids: dict = {}
+
+    def pid(key, p) -> int:
+        if key not in ids:
+            ids[key] = len(pts)
+            pts.append(p)
+        return ids[key]
+
+    for k, p in enumerate(inner):
+        pid(("cp", int(p)), q[k])
+    for k, p in enumerate(leaves):
+        pid(("cp", int(p)), leaf[k])
+    tris, moves, faces_ = [], [], []  # moves: depends on this molecule's fold; faces_: a surface face
+    for face in faces:
+        tris.append([0 if role[v] == "corner" else ids[("cp", int(v))] for v in face])
+        moves.append(True), faces_.append(False)
+    for k, e in enumerate(ends_k):
+        a = ids[("cp", int(leaves[k]))]
+        far = pid(("far", int(e)), ends.far_pos[e])
+        xj = pid(("xj", int(e)), ends.far_origin[e])
+        if share is not None and share[k] > 0:
+            b = pid(("bend", int(e)), ends.start[e] + share[k] * (ends.far_pos[e] - ends.start[e]))
+            tris += [[0, a, b], [0, b, xj], [xj, b, far]]
+            moves += [True, False, False]
+            faces_ += [False, False, False]
+        else:
+            tris += [[0, a, far], [0, far, xj]]
+            moves += [False, False]
+            faces_ += [False, False]
+    if star is not None:
+        for t in star:
+            tris.append([0 if np.array_equal(c, X) else pid(("s", *np.round(c, 12)), c) for c in t])
+            moves.append(False), faces_.append(True)
+    T = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+    M = np.asarray(moves, dtype=bool)
+    on_face = np.asarray(faces_, dtype=bool)
+    P = np.asarray(pts)
+    S = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    S_moves = np.tile(M, 3)
+    si, ti = np.meshgrid(np.arange(len(S)), np.arange(len(T)), indexing="ij")
+    si, ti = si.ravel(), ti.ravel()
+    share_pt = (S[si][:, :, None] == T[ti][:, None, :]).any(axis=(1, 2))
+    # what the fold of this molecule cannot change (the unbent tucks, the faces) is not counted
+    keep = ~share_pt & (S_moves[si] | M[ti]) & ~np.tile(on_face, 3)[si]
+    si, ti = si[keep], ti[keep]
+    if not len(si):
+        return 0, 0
+    hit = _segment_hits_pairs(P[S[si, 0]], P[S[si, 1]], P[T[ti]], 1e-7)
+    through = {tuple(S[k]) for k in si[hit & on_face[ti]]}
+    return len(through), len({tuple(S[k]) for k in si[hit & ~on_face[ti]]} - through)
+
+
+@dataclass(frozen=True)
+class FoldedSheet:
+    """The folded form: ``sheet`` (the crease pattern's sheet with the bend creases added where
+    tuck ends bend), ``state`` on its crease pattern, and the ``report``."""
+
+    sheet: Sheet
+    state: FoldedState
+    report: dict
+
+
+def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 6) -> FoldedSheet:
+    """Fold ``sheet`` onto ``surface``: faces exact, edge tucks on bisecting proxies, every
+    vertex-tucking molecule by :func:`fold_molecule` (see the module docstring)."""
+    he = surface.halfedges()
     cp = sheet.cp
     x = surface.vertices
+    flat = cp.vertices_coords
     _, normals = surface_fold_angles(surface, he)
-    tuck = tuck_directions(surface, he, normals)
     vnorm = vertex_normals(surface, normals)
-    pos = np.zeros((cp.num_vertices, 3))
-    fixed = np.zeros(cp.num_vertices, dtype=bool)
+    ends = tuck_ends(surface, lay, sheet, he, normals)
+    ends_of = {int(m): k for k, m in enumerate(ends.point)}
+    scale = float(lay.rings.lengths.mean())
     role, anchor = sheet.vertex_role, sheet.vertex_anchor
+    pos = np.zeros((cp.num_vertices, 3))
     corner = role == "corner"
     pos[corner] = x[anchor[corner]]
-    fixed[corner] = True
-    for v in np.flatnonzero(role == "axis"):
-        i, e = int(anchor[v]), int(sheet.edge_of_axis_point[v])
-        a, b = he.edges[e]
-        var = rings.edge_var[e]
-        j = int(b if i == a else a)
-        th = float(lay.theta[var]) * (1.0 if i == a else -1.0)
-        w = float(lay.w[var] if i == a else lay.w_far[var])
-        ed = (x[j] - x[i]) / np.linalg.norm(x[j] - x[i])
-        pos[v] = x[i] + 0.5 * w * (-np.sin(0.5 * th) * ed + np.cos(0.5 * th) * tuck[e])
-        fixed[v] = True
-    # inner vertex-molecule points: start behind the vertex at their distance from a corner copy
-    inner = np.flatnonzero(~fixed)
-    edges = cp.edges_vertices
-    ef = cp.edges_faces
-    kinds = np.where(ef >= 0, sheet.faces_kind[np.maximum(ef, 0)], -1)
-    in_vertex_piece = (kinds == KIND_VERTEX).any(axis=1)
-    rest = np.linalg.norm(cp.vertices_coords[edges[:, 1]] - cp.vertices_coords[edges[:, 0]], axis=1)
-    radius = np.zeros(cp.num_vertices)
-    count = np.zeros(cp.num_vertices)
-    for (a, b), L in zip(edges[in_vertex_piece], rest[in_vertex_piece]):
-        for p, q in ((a, b), (b, a)):
-            if not fixed[p] and role[q] == "corner":
-                radius[p] += L
-                count[p] += 1
-    radius = np.where(count > 0, radius / np.maximum(count, 1), 0.0)
-    pos[inner] = x[anchor[inner]] - radius[inner, None] * vnorm[anchor[inner]]
-    use = in_vertex_piece
-    ea, eb, L = edges[use, 0], edges[use, 1], rest[use]
-    def worst_strain(p: NDArray) -> float:
-        d = p[eb] - p[ea]
-        return float((np.abs(np.linalg.norm(d, axis=1) - L) / np.maximum(L, 1e-300)).max(initial=0.0))
+    pos[ends.point] = ends.start
+    faces_at: list[list[int]] = [[] for _ in range(surface.num_vertices)]
+    for f, face in enumerate(surface.faces):
+        for v in face:
+            faces_at[v].append(f)
+    molecules: dict[int, list] = {}
+    for f in np.flatnonzero(sheet.faces_kind == KIND_VERTEX):
+        molecules.setdefault(int(sheet.faces_source[f]), []).append(cp.faces_list[f])
+    leaves_of: dict[int, list[int]] = {}
+    for k, m in enumerate(ends.point):
+        leaves_of.setdefault(int(anchor[m]), []).append(k)
+    bends = np.zeros(len(ends.point))
+    shares = np.zeros(len(ends.point))
+    errors: dict[int, float] = {}
+    fronts: dict[int, int] = {}
+    tol = 1e-9 * float(np.ptp(x, axis=0).max())
+    for v, faces in molecules.items():
+        X = x[v]
+        mine = leaves_of.get(v, [])
+        u = ends.start[mine] - X
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
 
-    best = (worst_strain(pos), pos.copy())
-    for _ in range(iterations if len(inner) else 0):
-        d = pos[eb] - pos[ea]
-        length = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
-        corr = ((length - L) / length)[:, None] * d * 0.5
-        delta = np.zeros_like(pos)
-        np.add.at(delta, ea, corr)
-        np.add.at(delta, eb, -corr)
-        deg = np.bincount(np.concatenate([ea, eb]), minlength=cp.num_vertices)[:, None]
-        step = delta / np.maximum(deg, 1)
-        step[fixed] = 0.0
-        pos += step
-        now = worst_strain(pos)
-        if now < best[0]:
-            best = (now, pos.copy())
-    pos = best[1]
-    d = pos[eb] - pos[ea]
-    strain = np.abs(np.linalg.norm(d, axis=1) - L) / np.maximum(L, 1e-300)
-    angles = folded_angles(cp, pos)
-    state = FoldedState(cp, pos, angles, 100.0)
+        def start_dir(points, mine=mine, u=u, v=v):
+            out = np.repeat(-vnorm[v][None, :], len(points), axis=0)
+            if mine:
+                d = np.linalg.norm(flat[points][:, None, :] - flat[ends.point[mine]][None, :, :], axis=2)
+                wgt = 1.0 / np.maximum(d, 1e-12) ** 2
+                out = 0.5 * out + (wgt @ u) / wgt.sum(axis=1, keepdims=True)
+            return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
+
+        def front(points, p, v=v, X=X):
+            return sum(_in_front_of_star(surface, normals, vnorm, v, q - X, faces_at[v], tol)
+                       for q in p if np.linalg.norm(q - X) > tol and faces_at[v])
+
+        star = x[_fan([surface.faces[f] for f in faces_at[v]])[0]].reshape(-1, 3, 3)
+        mf = fold_molecule(faces, role, flat, X, ends, ends_of, scale, start_dir, front, restarts=restarts, seed=v,
+                           star=star)
+        pos[mf.points] = mf.positions
+        bends[mf.ends] = mf.bends
+        shares[mf.ends] = mf.at
+        errors[v], fronts[v] = mf.error, mf.in_front
+    bent = np.flatnonzero(bends != 0)
+    new_sheet = with_bends(sheet, ends, bent, shares[bent])
+    pos = np.concatenate([pos, ends.start[bent] + shares[bent, None] * (ends.far_pos[bent] - ends.start[bent])])
+    new_sheet = fold_targets(new_sheet, pos)
+    ncp = new_sheet.cp
+    state = FoldedState(ncp, pos, folded_angles(ncp, pos), 100.0)
+    err = piece_errors(ncp, pos)
+    fallback = {int(v) for v in sheet.report.get("fallback_at", [])}
+    inexact = sorted(v for v, e in errors.items() if e > EXACT)
     report = {
-        "vertex_molecule_strain": float(strain.max(initial=0.0)),
-        "face_copy_error": face_copy_error(surface, sheet, pos),
-        "edge_tuck_strain": piece_strain(cp, pos, sheet.faces_kind == KIND_EDGE),
+        "vertex_molecule_strain": float(err[new_sheet.faces_kind == KIND_VERTEX].max(initial=0.0)),
+        "face_copy_error": face_copy_error(surface, new_sheet, pos),
+        "edge_tuck_strain": float(err[new_sheet.faces_kind == KIND_EDGE].max(initial=0.0)),
+        "piece_strain": float(err.max(initial=0.0)),
+        "vertex_molecules_folded": len(molecules),
+        "inexact_vertex_molecules": {"fallback": [v for v in inexact if v in fallback],
+                                     "no_closure": [v for v in inexact if v not in fallback]},
+        "molecules_in_front": sorted(v for v, n in fronts.items() if n),
+        "bent_tuck_ends": len(bent),
+        "tuck_ends": len(ends.point),
     }
-    report.update(penetrations(surface, sheet, pos, normals))
-    return state, report
+    report.update(penetrations(surface, new_sheet, pos, normals))
+    report.update(tuck_depth(surface, new_sheet, pos, normals))
+    return FoldedSheet(new_sheet, state, report)
+
+
+def fold(surface: Surface, lay: Layout, sheet: Sheet) -> tuple[FoldedState, dict]:
+    """:func:`fold_sheet`'s positions of ``sheet``'s own vertices, and its report.
+
+    The state is on ``sheet.cp``; where tuck ends bend, their edge-molecule quads are bent
+    along the bend creases that only :func:`fold_sheet`'s sheet holds (its report measures that
+    sheet). Use :func:`fold_sheet` for the isometric state.
+    """
+    out = fold_sheet(surface, lay, sheet)
+    pos = out.state.vertices_coords[: sheet.cp.num_vertices]
+    return FoldedState(sheet.cp, pos, folded_angles(sheet.cp, pos), 100.0), out.report
+
+
+def with_bends(sheet: Sheet, ends: TuckEnds, bent: NDArray, share: NDArray) -> Sheet:
+    """``sheet`` with a bend crease pair at every tuck end in ``bent`` (indices into ``ends``).
+
+    Bend point b on the axis at ``share`` (per bent end) of the way from the axis point m toward the far end; in each
+    half of the edge molecule the triangle (corner, m, b) is cut off by the crease corner-b.
+    New vertices come after the old ones (old indices hold); the axis pieces stay 'axis'
+    (V, pi), the new creases are tagged 'bend' (their targets are set by the caller).
+    """
+    from fabkit.model import CreasePattern
+
+    cp = sheet.cp
+    if not len(bent):
+        return sheet
+    flat = cp.vertices_coords
+    n0 = cp.num_vertices
+    m, far = ends.point[bent], ends.far[bent]
+    new_xy = flat[m] + np.asarray(share)[:, None] * (flat[far] - flat[m])
+    bid = n0 + np.arange(len(bent))
+    leaf_of = {int(b): int(mm) for b, mm in zip(bid, m)}
+    on_axis: dict[tuple[int, int], list[int]] = {}
+    for b, a, c in zip(bid, m, far):
+        on_axis.setdefault((min(int(a), int(c)), max(int(a), int(c))), []).append(int(b))
+    coords = np.concatenate([flat, new_xy])
+    faces, kinds, sources = [], [], []
+    axis_pairs, bend_pairs = set(), set()
+    for f, face in enumerate(cp.faces_list):
+        if sheet.faces_kind[f] != KIND_EDGE:
+            faces.append(list(face)), kinds.append(int(sheet.faces_kind[f])), sources.append(int(sheet.faces_source[f]))
+            continue
+        poly: list[int] = []
+        for k, a in enumerate(face):
+            c = face[(k + 1) % len(face)]
+            poly.append(a)
+            extra = on_axis.get((min(a, c), max(a, c)), [])
+            extra = sorted(extra, key=lambda b: float(np.linalg.norm(coords[b] - coords[a])))
+            chain = [a] + extra + [c]
+            if extra:
+                axis_pairs.update((min(p, q), max(p, q)) for p, q in pairwise(chain))
+            poly.extend(extra)
+        for b in [p for p in poly if p >= n0]:
+            leaf = leaf_of[b]
+            k = poly.index(leaf)
+            tri = [poly[k - 1], leaf, poly[(k + 1) % len(poly)]]
+            corner = tri[0] if tri[2] == b else tri[2]
+            bend_pairs.add((min(corner, b), max(corner, b)))
+            faces.append(tri), kinds.append(KIND_EDGE), sources.append(int(sheet.faces_source[f]))
+            poly.pop(k)
+        faces.append(poly), kinds.append(KIND_EDGE), sources.append(int(sheet.faces_source[f]))
+    old = {(int(min(a, b)), int(max(a, b))): k for k, (a, b) in enumerate(cp.edges_vertices)}
+    keys = sorted({(min(a, b), max(a, b)) for face in faces for a, b in zip(face, np.roll(face, -1))})
+    assign, angle, tags = [], [], []
+    axis_edge = cp.edges_vertices[sheet.tags == "axis"]
+    axis_k = {(int(min(a, b)), int(max(a, b))): k for k, (a, b) in zip(np.flatnonzero(sheet.tags == "axis"), axis_edge)}
+    for key in keys:
+        key = (int(key[0]), int(key[1]))
+        if key in old:
+            k = old[key]
+        elif key in axis_pairs:
+            k = next(iter(axis_k.values()))
+        else:
+            assign.append("M"), angle.append(-np.pi), tags.append("bend")
+            continue
+        assign.append(str(cp.edges_assignment[k])), angle.append(float(cp.edges_foldAngle[k])), tags.append(str(sheet.tags[k]))
+    meta = dict(cp.metadata)
+    meta["fabkit:origamizer_faces"] = [[int(k), int(s)] for k, s in zip(kinds, sources)]
+    ncp = CreasePattern(coords, np.array(keys, dtype=np.int64).reshape(-1, 2), np.array(assign), np.array(angle),
+                        faces, frame_unit=cp.frame_unit, metadata=meta)
+    return Sheet(ncp, np.asarray(kinds), np.asarray(sources), sheet.face_copies, np.array(tags),
+                 np.concatenate([sheet.molecule_vertices, bid]),
+                 np.concatenate([sheet.vertex_anchor, sheet.vertex_anchor[m]]),
+                 np.concatenate([sheet.vertex_role, np.full(len(bid), "bend")]).astype(sheet.vertex_role.dtype),
+                 np.concatenate([sheet.edge_of_axis_point, sheet.edge_of_axis_point[m]]),
+                 {**sheet.report, "bend_creases": 2 * len(bid)})
+
+
+def fold_targets(sheet: Sheet, pos: NDArray) -> Sheet:
+    """``sheet`` with every interior crease's target angle (and M/V/F) that of the folded state ``pos``.
+
+    The crease pattern's own targets are those of a flat fold (fans +-pi, tuck sides 0); the
+    folded form turns the fans and sides by other angles, and the bends by theirs: its crease
+    pattern says so, so that ``pos`` is its 100% state.
+    """
+    from fabkit.model import CreasePattern
+
+    cp = sheet.cp
+    inside = (cp.edges_faces >= 0).all(axis=1)
+    ang = folded_angles(cp, pos)
+    angle = np.array(cp.edges_foldAngle, dtype=float)
+    assign = np.array(cp.edges_assignment, dtype="<U1")
+    angle[inside] = ang[inside]
+    flat = np.abs(ang) <= 1e-9
+    assign[inside] = np.where(flat[inside], "F", np.where(ang[inside] > 0, "V", "M"))
+    angle[inside & flat] = 0.0
+    ncp = CreasePattern(cp.vertices_coords, cp.edges_vertices, assign, angle, cp.faces_list,
+                        frame_unit=cp.frame_unit, metadata=dict(cp.metadata))
+    return Sheet(ncp, sheet.faces_kind, sheet.faces_source, sheet.face_copies, sheet.tags, sheet.molecule_vertices,
+                 sheet.vertex_anchor, sheet.vertex_role, sheet.edge_of_axis_point, sheet.report)
+
+
+def piece_errors(cp, pos: NDArray) -> NDArray:
+    """Largest relative change (F,) of a side length of every CP face, flat vs folded."""
+    flat = cp.vertices_coords
+    out = np.zeros(cp.num_faces)
+    for f, face in enumerate(cp.faces_list):
+        a, b = np.array(face), np.roll(face, -1)
+        L = np.linalg.norm(flat[b] - flat[a], axis=1)
+        l3 = np.linalg.norm(pos[b] - pos[a], axis=1)
+        out[f] = float((np.abs(l3 - L) / np.maximum(L, 1e-300)).max())
+    return out
 
 
 def piece_strain(cp, pos: NDArray, which: NDArray) -> float:
     """Largest relative change of a side length of the chosen CP faces, flat vs folded."""
-    worst = 0.0
-    flat = cp.vertices_coords
-    faces = cp.faces_list
-    for f in np.flatnonzero(which):
-        face = faces[f]
-        a, b = np.array(face), np.roll(face, -1)
-        L = np.linalg.norm(flat[b] - flat[a], axis=1)
-        l3 = np.linalg.norm(pos[b] - pos[a], axis=1)
-        worst = max(worst, float((np.abs(l3 - L) / np.maximum(L, 1e-300)).max()))
-    return worst
+    return float(piece_errors(cp, pos)[np.asarray(which, dtype=bool)].max(initial=0.0))
+
+
+def _inexact_molecules(sheet: Sheet, piece_err: NDArray, scale: float) -> dict:
+    """Vertex molecules with a piece off isometry (relative error > 1e-6), by reason."""
+    bad = np.zeros(0, dtype=np.int64)
+    which = (sheet.faces_kind == KIND_VERTEX) & (piece_err > 1e-6)
+    bad = np.unique(sheet.faces_source[which])
+    fallback = {int(v) for v in sheet.report.get("fallback_at", [])}
+    out = {"fallback": [int(v) for v in bad if int(v) in fallback],
+           "no_closure": [int(v) for v in bad if int(v) not in fallback]}
+    return out
 
 
 def face_copy_error(surface: Surface, sheet: Sheet, pos: NDArray) -> float:
@@ -165,19 +631,21 @@ def folded_angles(cp, pos: NDArray) -> NDArray:
     ang = -np.arctan2(np.einsum("ij,ij->i", np.cross(nl, nr), ed), np.einsum("ij,ij->i", nl, nr))
     target = cp.edges_foldAngle[both]
     flat = np.abs(np.abs(ang) - np.pi) < 1e-6
-    ang = np.where(flat, np.sign(target) * np.pi, ang)
+    ang = np.where(flat, np.where(target != 0, np.sign(target), 1.0) * np.pi, ang)
     out[both] = ang
     return out
 
 
 def _segment_hits(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> NDArray:
-    """(S, T) bool: segment s crosses triangle t strictly inside both (Moller-Trumbore)."""
+    """(S, T) bool: segment s crosses triangle t strictly inside both (Moller-Trumbore); a segment
+    parallel to the triangle's plane (within 1e-9 rad) never crosses it."""
     d = p1 - p0
     e1 = tri[:, 1] - tri[:, 0]
     e2 = tri[:, 2] - tri[:, 0]
     h = np.cross(d[:, None, :], e2[None, :, :])
     det = np.einsum("tk,stk->st", e1, h)
-    ok = np.abs(det) > 1e-14
+    size = np.linalg.norm(d, axis=1)[:, None] * np.linalg.norm(np.cross(e1, e2), axis=1)[None, :]
+    ok = np.abs(det) > 1e-9 * np.maximum(size, 1e-300)
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
     s = p0[:, None, :] - tri[None, :, 0]
     u = np.einsum("stk,stk->st", s, h) * inv
@@ -187,38 +655,330 @@ def _segment_hits(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> NDArray
     return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
 
 
-def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray, *, max_pairs: int = 5e7) -> dict:
-    """Tuck segments crossing a surface face, and tuck points in front of a face at their own vertex."""
-    cp = sheet.cp
-    ef = cp.edges_faces
-    kinds = np.where(ef >= 0, sheet.faces_kind[np.maximum(ef, 0)], KIND_FACE)
-    tuck_edge = (kinds != KIND_FACE).all(axis=1)
-    segs = cp.edges_vertices[tuck_edge]
-    tris = []
-    for face in surface.faces:
+def _fan(faces) -> NDArray:
+    """Fan triangles (T, 3) of polygons, and the polygon (T,) each came from."""
+    tris, owner = [], []
+    for f, face in enumerate(faces):
         for k in range(1, len(face) - 1):
             tris.append((face[0], face[k], face[k + 1]))
-    tri_v = np.asarray(tris)
-    tri = surface.vertices[tri_v]
-    scale = float(np.ptp(surface.vertices, axis=0).max())
-    checked = len(segs) * len(tri) <= max_pairs
-    crossing = 0
-    if checked and len(segs):
-        for start in range(0, len(segs), max(1, int(2e6 // max(len(tri), 1)))):
-            s = segs[start: start + max(1, int(2e6 // max(len(tri), 1)))]
-            hits = _segment_hits(pos[s[:, 0]], pos[s[:, 1]], tri, 1e-9)
-            # a hit on a triangle at the segment's own vertex is a touch, not a crossing
-            own = sheet.vertex_anchor[s]
-            touch = (tri_v[None, :, :, None] == own[:, None, None, :]).any(axis=(2, 3))
-            crossing += int((hits & ~touch).any(axis=1).sum())
-    tuck_pts = np.flatnonzero(sheet.vertex_role != "corner")
+            owner.append(f)
+    return np.asarray(tris, dtype=np.int64).reshape(-1, 3), np.asarray(owner, dtype=np.int64)
+
+
+def _crossings(p0: NDArray, p1: NDArray, tri: NDArray, skip=None, eps: float = 1e-7, chunk: float = 2e6) -> NDArray:
+    """Which segments (S,) cross some triangle (T, 3, 3) strictly; ``skip(rows, cols)`` -> bool mask of pairs to ignore.
+
+    Pairs are pre-filtered by bounding boxes (a KD-tree on the triangles' centres)."""
+    from scipy.spatial import cKDTree
+
+    out = np.zeros(len(p0), dtype=bool)
+    if not len(p0) or not len(tri):
+        return out
+    centre = tri.mean(axis=1)
+    reach = float(np.linalg.norm(tri - centre[:, None, :], axis=2).max())
+    mid = 0.5 * (p0 + p1)
+    half = 0.5 * np.linalg.norm(p1 - p0, axis=1)
+    tree = cKDTree(centre)
+    near = tree.query_ball_point(mid, half + reach + 1e-12)
+    rows = np.repeat(np.arange(len(p0)), [len(n) for n in near])
+    cols = np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if len(rows) else np.zeros(0, dtype=np.int64)
+    if skip is not None and len(rows):
+        keep = ~skip(rows, cols)
+        rows, cols = rows[keep], cols[keep]
+    step = int(chunk)
+    for start in range(0, len(rows), step):
+        r, c = rows[start: start + step], cols[start: start + step]
+        hit = _segment_hits_pairs(p0[r], p1[r], tri[c], eps)
+        out[r[hit]] = True
+    return out
+
+
+def _segment_hits_pairs(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> NDArray:
+    """(N,) bool: segment n crosses triangle n strictly inside both (as :func:`_segment_hits`, pairwise)."""
+    d = p1 - p0
+    e1 = tri[:, 1] - tri[:, 0]
+    e2 = tri[:, 2] - tri[:, 0]
+    h = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    size = np.linalg.norm(d, axis=1) * np.linalg.norm(np.cross(e1, e2), axis=1)
+    ok = np.abs(det) > 1e-9 * np.maximum(size, 1e-300)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = p0 - tri[:, 0]
+    u = np.einsum("ij,ij->i", s, h) * inv
+    q = np.cross(s, e1)
+    v = np.einsum("ij,ij->i", d, q) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+
+
+def _in_front_of_star(surface: Surface, normals: NDArray, vnorm: NDArray, v: int, u: NDArray, faces_at: list,
+                      tol: float) -> bool:
+    """Whether direction ``u`` (3,) from vertex v points in front of v's star of faces.
+
+    The star is seen along the vertex normal: u is in front when it is ahead (beyond ``tol``)
+    of the plane of every face whose wedge at v holds u's direction about the normal (of
+    every face at v when u is along the normal); outside every wedge (past the paper's
+    boundary) it is not.
+    """
+    n = vnorm[v]
+    a = np.cross(n, [1.0, 0.0, 0.0])
+    if np.linalg.norm(a) < 0.5:
+        a = np.cross(n, [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    ang = lambda d: float(np.arctan2(d @ b, d @ a))
+    x = surface.vertices
+    lateral = u - (u @ n) * n
+    ahead = [float(normals[f] @ u) for f in faces_at]
+    if np.linalg.norm(lateral) <= 1e-6 * np.linalg.norm(u):
+        return min(ahead) > tol
+    au = ang(lateral)
+    holding = []
+    for f, val in zip(faces_at, ahead):
+        face = surface.faces[f]
+        k = face.index(v)
+        nxt, prv = x[face[(k + 1) % len(face)]] - x[v], x[face[k - 1]] - x[v]
+        lo, hi = ang(nxt), ang(prv)
+        span = (hi - lo) % (2 * np.pi)
+        if (au - lo) % (2 * np.pi) <= span:
+            holding.append(val)
+    return bool(holding) and min(holding) > tol
+
+
+def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray, **_ignored) -> dict:
+    """Whether the tucks stay behind the surface and apart.
+
+    ``penetrating_segments``: tuck creases and tuck boundary segments crossing a surface face;
+    ``surface_edges_through_tucks``: surface edges crossing a tuck piece;
+    ``tuck_crossings``: tuck segments crossing a tuck piece they share no sheet vertex with
+    (a molecule through another's proxy); ``tuck_points_in_front``: tuck points in front of
+    their own vertex's star of faces.
+    """
+    cp = sheet.cp
+    ef = cp.edges_faces
+    kinds = np.where(ef >= 0, sheet.faces_kind[np.maximum(ef, 0)], -1)
+    tuck_edge = (kinds != KIND_FACE).all(axis=1)
+    segs = cp.edges_vertices[tuck_edge]
+    x = surface.vertices
+    scale = float(np.ptp(x, axis=0).max())
+    surf_tri, _ = _fan(surface.faces)
+    crossing = _crossings(pos[segs[:, 0]], pos[segs[:, 1]], x[surf_tri]).sum() if len(segs) else 0
+    tuck_faces = [cp.faces_list[f] for f in np.flatnonzero(sheet.faces_kind != KIND_FACE)]
+    tuck_tri, _ = _fan(tuck_faces)
+    he = surface.halfedges()
+    through = _crossings(x[he.edges[:, 0]], x[he.edges[:, 1]], pos[tuck_tri]).sum() if len(tuck_tri) else 0
+
+    def shares(rows, cols):
+        s = segs[rows]
+        t = tuck_tri[cols]
+        return (s[:, :, None] == t[:, None, :]).any(axis=(1, 2))
+
+    tuck_cross = _crossings(pos[segs[:, 0]], pos[segs[:, 1]], pos[tuck_tri], skip=shares).sum() \
+        if len(segs) and len(tuck_tri) else 0
     faces_of: list[list[int]] = [[] for _ in range(surface.num_vertices)]
     for f, face in enumerate(surface.faces):
         for v in face:
             faces_of[v].append(f)
+    vnorm = vertex_normals(surface, normals)
     front = 0
-    for p in tuck_pts:
-        v = sheet.vertex_anchor[p]
-        ahead = normals[faces_of[v]] @ (pos[p] - surface.vertices[v])
-        front += bool(len(ahead)) and float(ahead.max()) > 1e-9 * scale
-    return {"penetrating_segments": crossing, "tuck_points_in_front": int(front), "penetration_checked": bool(checked)}
+    for p in np.flatnonzero(sheet.vertex_role != "corner"):
+        v = int(sheet.vertex_anchor[p])
+        u = pos[p] - x[v]
+        if np.linalg.norm(u) <= 1e-9 * scale or not faces_of[v]:
+            continue
+        front += _in_front_of_star(surface, normals, vnorm, v, u, faces_of[v], 1e-9 * scale)
+    return {"penetrating_segments": int(crossing), "surface_edges_through_tucks": int(through),
+            "tuck_crossings": int(tuck_cross), "tuck_points_in_front": int(front), "penetration_checked": True}
+
+
+def tuck_depth(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray) -> dict:
+    """``tuck_depth``: the largest distance of a tuck point from the surface (its units),
+    ``tuck_depth_at``: that sheet vertex."""
+    from fabkit.freeform.targets import closest_on_triangles
+
+    tri_v, _ = _fan(surface.faces)
+    tri = surface.vertices[tri_v]
+    pts = np.flatnonzero(sheet.vertex_role != "corner")
+    if not len(pts) or not len(tri):
+        return {"tuck_depth": 0.0, "tuck_depth_at": -1}
+    best = np.full(len(pts), np.inf)
+    step = max(1, int(1e6 // len(tri)))
+    for start in range(0, len(pts), step):
+        p = pos[pts[start: start + step]]
+        q = np.repeat(p, len(tri), axis=0)
+        t = np.tile(tri, (len(p), 1, 1))
+        feet = closest_on_triangles(q, t[:, 0], t[:, 1], t[:, 2])
+        d = np.linalg.norm(feet - q, axis=1).reshape(len(p), len(tri))
+        best[start: start + step] = d.min(axis=1)
+    k = int(np.argmax(best))
+    return {"tuck_depth": float(best[k]), "tuck_depth_at": int(pts[k])}
+
+
+FOLD_KEY = "fabkit:origamizer_fold"
+"""Crease-pattern metadata of an origamized fold: the tuck depth and how exact the fold is."""
+
+
+def tuck_metadata(state: FoldedState, sheet: Sheet, report: dict) -> FoldedState:
+    """``state`` with its crease pattern's metadata holding :data:`FOLD_KEY` (tuck depth in the
+    pattern's units, vertex molecules folded / inexact, penetration counts); the faces'
+    kinds stay in ``fabkit:origamizer_faces`` ([kind, source] per face: 0 surface face,
+    1 edge tuck, 2 vertex tuck)."""
+    from fabkit.model import CreasePattern
+
+    cp = state.crease_pattern
+    inexact = report["inexact_vertex_molecules"]
+    keep = ("tuck_depth", "vertex_molecule_strain", "edge_tuck_strain", "face_copy_error", "penetrating_segments",
+            "surface_edges_through_tucks", "tuck_crossings", "tuck_points_in_front", "vertex_molecules_folded",
+            "bent_tuck_ends")
+    info = {k: report[k] for k in keep}
+    info["inexact_vertex_molecules"] = len(inexact["fallback"]) + len(inexact["no_closure"])
+    meta = {**cp.metadata, FOLD_KEY: info}
+    ncp = CreasePattern(cp.vertices_coords, cp.edges_vertices, cp.edges_assignment, cp.edges_foldAngle,
+                        cp.faces_list, frame_unit=cp.frame_unit, metadata=meta)
+    return FoldedState(ncp, state.vertices_coords, state.edges_foldAngle, state.percent)
+
+
+def render_tucks(surface: Surface, sheet: Sheet, state: FoldedState, path, *, title: str | None = None,
+                 dpi: float = 150.0) -> None:
+    """Picture (.png) of the folded form from the front (surface faces see-through, tucks behind
+    them) and from behind (the tucks): surface faces grey, edge tucks orange, vertex tucks blue,
+    pieces off isometry red."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PolyCollection
+
+    from fabkit.io.atomic import atomic_open
+
+    pos = state.vertices_coords
+    cp = state.crease_pattern
+    faces = cp.faces_list
+    x = surface.vertices
+    n = np.zeros(3)
+    for face in surface.faces:
+        p = x[list(face)]
+        n += np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+    n = n / max(np.linalg.norm(n), 1e-300)
+    a = np.cross(n, [0.0, 0.0, 1.0] if abs(n[2]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    # a little from above and the side, so that depth shows
+    tilt = 0.35
+    err = piece_errors(cp, pos)
+    colour = {KIND_FACE: (0.78, 0.78, 0.8), KIND_EDGE: (0.95, 0.6, 0.2), KIND_VERTEX: (0.25, 0.5, 0.85)}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.6))
+    for ax, side, label in ((axes[0], 1.0, "front (faces see-through)"), (axes[1], -1.0, "behind (the tucks)")):
+        view = side * n + tilt * b
+        view /= np.linalg.norm(view)
+        right = np.cross(view, b) if side > 0 else -np.cross(view, b)
+        right /= np.linalg.norm(right)
+        up = np.cross(right, view)
+        polys, depth, cols = [], [], []
+        for f, face in enumerate(faces):
+            p = pos[face]
+            polys.append(np.column_stack([p @ right, p @ up]))
+            depth.append(float((p @ view).mean()))
+            kind = int(sheet.faces_kind[f])
+            rgb = (0.9, 0.1, 0.1) if err[f] > 1e-6 else colour[kind]
+            alpha = 0.35 if (kind == KIND_FACE and side > 0) else (0.25 if kind == KIND_FACE else 0.9)
+            cols.append((*rgb, alpha))
+        order = np.argsort(depth)
+        pc = PolyCollection([polys[k] for k in order], facecolors=[cols[k] for k in order],
+                            edgecolors=(0.1, 0.1, 0.1, 0.5), linewidths=0.2)
+        ax.add_collection(pc)
+        allp = np.concatenate(polys)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        pad = 0.05 * float((hi - lo).max())
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        ax.set_title(label, fontsize=10)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    with atomic_open(path, "wb") as handle:
+        fig.savefig(handle, format="png", dpi=dpi)
+    plt.close(fig)
+
+
+def surface_panels(motion):
+    """The surface faces of an origamized fold as a motion of their own, for thick panels; None
+    when ``motion`` is not an origamized fold (no ``fabkit:origamizer_faces`` in its metadata).
+
+    The tucks are flat-folded paper, not panels: only the face copies (kind 0) are kept. Each
+    face side on a surface edge becomes a crease of one face whose fold angle is the surface's
+    dihedral there, found from the folded positions (the face copy across the edge shares its
+    3D end points); the volume trim of the side is then the bisector plane of the two faces,
+    where the edge tuck lies. Sides on the surface's boundary stay 'B'.
+
+    Returns ``(motion, info)``: info holds the faces kept and the fold's :data:`FOLD_KEY` record.
+    """
+    from fabkit.model import CreasePattern, Motion
+
+    cp = motion.crease_pattern
+    kinds = cp.metadata.get("fabkit:origamizer_faces")
+    if kinds is None:
+        return None
+    kinds = np.asarray(kinds, dtype=np.int64).reshape(-1, 2)[:, 0]
+    keep = np.flatnonzero(kinds == KIND_FACE)
+    faces = [cp.faces_list[f] for f in keep]
+    used = np.unique(np.concatenate([np.asarray(f) for f in faces]))
+    new = np.full(cp.num_vertices, -1, dtype=np.int64)
+    new[used] = np.arange(len(used))
+    sub_faces = [[int(new[v]) for v in f] for f in faces]
+    final = np.asarray(motion.vertices_coords[-1])
+    scale = float(np.ptp(final, axis=0).max())
+    key = lambda p: tuple(np.round(p / max(scale, 1e-300) * 1e8).astype(np.int64))
+    # every face side by its 3D end points: the face copy across a surface edge shares them
+    sides: dict = {}
+    normals = []
+    for k, face in enumerate(faces):
+        p = final[face]
+        nrm = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+        normals.append(nrm / max(np.linalg.norm(nrm), 1e-300))
+        for a, b in zip(face, np.roll(face, -1)):
+            sides.setdefault(frozenset((key(final[a]), key(final[b]))), []).append((k, int(a), int(b)))
+    old = {(int(min(a, b)), int(max(a, b))): e for e, (a, b) in enumerate(cp.edges_vertices)}
+    edges, assign, angle = [], [], []
+    seen = set()
+    for k, face in enumerate(faces):
+        for a, b in zip(face, np.roll(face, -1)):
+            pair = (int(min(a, b)), int(max(a, b)))
+            if pair in seen:
+                continue
+            seen.add(pair)
+            e = old[pair]
+            edges.append((new[a], new[b]))
+            if (cp.edges_faces[e] >= 0).all() and all(kinds[f] == KIND_FACE for f in cp.edges_faces[e]):
+                assign.append(str(cp.edges_assignment[e])), angle.append(float(motion.edges_foldAngle[-1][e]))
+                continue
+            other = [s for s in sides[frozenset((key(final[a]), key(final[b])))] if s[0] != k]
+            if not other:
+                assign.append("B"), angle.append(0.0)
+                continue
+            g = other[0][0]
+            d = final[b] - final[a]
+            d /= max(np.linalg.norm(d), 1e-300)
+            # face k on the left of a -> b (CCW): the dihedral from k to g about the side, valley > 0
+            rho = -float(np.arctan2(np.cross(normals[k], normals[g]) @ d, normals[k] @ normals[g]))
+            assign.append("V" if rho > 0 else "M" if rho < 0 else "F"), angle.append(rho)
+    meta = {k: v for k, v in cp.metadata.items() if k != "fabkit:origamizer_faces"}
+    sub = CreasePattern(cp.vertices_coords[used], np.asarray(edges, dtype=np.int64), np.array(assign),
+                        np.array(angle), sub_faces, frame_unit=cp.frame_unit, metadata=meta)
+    states = np.asarray(motion.vertices_coords)[:, used]
+    angles = np.repeat(np.asarray(angle)[None, :], len(states), axis=0)
+    info = {"surface_faces": len(keep), "sheet_faces": int(cp.num_faces), **cp.metadata.get(FOLD_KEY, {})}
+    return Motion(sub, states, angles, np.asarray(motion.percents)), info
+
+
+def surface_panels_note(info: dict) -> str:
+    """One line for ``fabkit panels`` / ``cut`` on an origamized fold (``info`` from :func:`surface_panels`)."""
+    depth = info.get("tuck_depth")
+    return (
+        f"origamized fold: panels of its {info['surface_faces']} surface faces only (of {info['sheet_faces']} sheet "
+        "faces); the tucks stay flat-folded paper (the hinge layer), each edge tuck in the trim plane of its edge"
+        + (f", up to {depth:.3g} mm behind the surface" if depth is not None else "")
+        + "; back plies meet the vertex tucks: --style tapered (panels only) keeps the back free"
+    )

@@ -1,0 +1,185 @@
+"""Origamizer folded state: isometric pieces, vertex tucks closed by bends, tucks behind, panels.
+
+Checked against first principles: side lengths of every sheet piece flat vs folded, the
+surface's own vertices, the closed-form depth of the flat grid's tucks, the cube's own
+half-spaces, Kawasaki at the bend vertices, the surface's dihedral angles.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabkit import checks
+from fabkit.origamizer import shapes
+from fabkit.origamizer.command import origamize
+from fabkit.origamizer.crease_pattern import surface_fold_angles
+from fabkit.origamizer.folded import fold_sheet, penetrations, surface_panels
+
+MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
+
+
+@pytest.fixture(scope="module")
+def folds():
+    out = {}
+    for name, surface in (("grid", shapes.grid(2)), ("qbert", shapes.qbert()), ("cube_corner", shapes.cube_corner())):
+        res = origamize(surface)
+        out[name] = (res, fold_sheet(res.surface, res.layout, res.sheet))
+    return out
+
+
+def _side_errors(cp, pos):
+    """Largest relative side-length change (F,) of every sheet piece, flat vs folded."""
+    flat = cp.vertices_coords
+    out = []
+    for face in cp.faces_list:
+        a, b = np.asarray(face), np.roll(face, -1)
+        L = np.linalg.norm(flat[b] - flat[a], axis=1)
+        out.append(float((np.abs(np.linalg.norm(pos[b] - pos[a], axis=1) - L) / L).max()))
+    return np.asarray(out)
+
+
+def _triangle_areas_3d(cp, pos):
+    return np.array([0.5 * np.linalg.norm(np.cross(pos[f[1]] - pos[f[0]], pos[f[2]] - pos[f[0]]))
+                     for f in cp.faces_list if len(f) == 3])
+
+
+@pytest.mark.parametrize("name", ["grid", "qbert"])
+def test_every_piece_isometric(folds, name):
+    res, fs = folds[name]
+    cp, pos = fs.sheet.cp, fs.state.vertices_coords
+    # face copies sit on their surface faces
+    for f, copy in enumerate(fs.sheet.face_copies):
+        assert np.abs(pos[copy] - res.surface.vertices[list(res.surface.faces[f])]).max() < 1e-12
+    # every piece (triangles and the edge tucks' quads) keeps its side lengths
+    assert _side_errors(cp, pos).max() < 1e-9
+    # ... and quads stay planar (a quad's sides alone would let it bend)
+    for face in cp.faces_list:
+        if len(face) == 4:
+            p = pos[face]
+            assert abs(np.linalg.det(p[1:] - p[0])) < 1e-12
+    assert fs.report["piece_strain"] < 1e-9
+    assert fs.report["inexact_vertex_molecules"] == {"fallback": [], "no_closure": []}
+    assert fs.report["penetrating_segments"] == 0 and fs.report["tuck_points_in_front"] == 0
+
+
+def test_flat_grid_tucks_hang_straight_down(folds):
+    """2x2 grid: theta = 0, the edge tucks fold straight down to w/2, and the square molecule's one
+    ridge node sits at 45 degrees from its corners' point, at depth r cos 45 = (w / sqrt 2) / sqrt 2 = w/2."""
+    res, fs = folds["grid"]
+    w = float(res.layout.w[: len(res.layout.rings.interior_edges)].max())
+    pos = fs.state.vertices_coords
+    tuck = fs.sheet.vertex_role != "corner"
+    assert np.allclose(pos[~tuck][:, 2], 0.0)
+    assert pos[tuck][:, 2].min() == pytest.approx(-w / 2, abs=1e-9)
+    assert fs.report["tuck_depth"] == pytest.approx(w / 2, abs=1e-9)
+    assert fs.report["bent_tuck_ends"] == 0 and fs.report["tuck_crossings"] == 0
+    assert fs.sheet.cp.num_vertices == res.sheet.cp.num_vertices
+
+
+def test_qbert_vertex_tuck_closes_with_bends(folds):
+    """Q*bert: no ridge tree closes with the tuck ends in their proxies; bending each tuck end
+    along a crease pair (corner to a point of the axis) does, and every bend vertex meets Kawasaki."""
+    res, fs = folds["qbert"]
+    sheet = fs.sheet
+    n0 = res.sheet.cp.num_vertices
+    bends = np.flatnonzero(sheet.vertex_role == "bend")
+    assert fs.report["bent_tuck_ends"] == len(bends) == 6
+    assert (bends >= n0).all()
+    # the old sheet's vertices keep their places; the paper is the same paper
+    assert np.array_equal(sheet.cp.vertices_coords[:n0], res.sheet.cp.vertices_coords)
+    assert sheet.cp.faces_area.sum() == pytest.approx(res.sheet.cp.faces_area.sum(), rel=1e-12)
+    kaw = checks.kawasaki(sheet.cp)
+    assert not set(bends.tolist()) & {int(v) for v in kaw.failing}
+    # each bend vertex: two axis pieces (V, flat) and two bend creases folding by opposite angles
+    ev = sheet.cp.edges_vertices
+    for b in bends:
+        at = np.flatnonzero((ev == b).any(axis=1))
+        tags = sorted(sheet.tags[at])
+        assert tags == ["axis", "axis", "bend", "bend"]
+        bend_angles = sheet.cp.edges_foldAngle[at[sheet.tags[at] == "bend"]]
+        assert bend_angles.sum() == pytest.approx(0.0, abs=1e-9) and abs(bend_angles[0]) > 1e-6
+    # the folded state is the crease pattern's 100% state
+    assert np.allclose(fs.state.edges_foldAngle, sheet.cp.edges_foldAngle, atol=1e-9)
+
+
+def test_cube_corner_tuck_ends_lean_out(folds):
+    """Cube corner: sum theta = pi/2 narrows the three tucks toward the corner, theta(i, j) = pi/6 each;
+    a tuck end then leaves the corner at 90 + 15 degrees from its edge, outward: every proxy (a
+    rotation about the edge) keeps it outside the cube. Reported, with the molecule as not closable."""
+    res, fs = folds["cube_corner"]
+    pos = fs.state.vertices_coords
+    corner = int(np.argmin(np.linalg.norm(res.surface.vertices - 1.0, axis=1)))
+    axis_pts = np.flatnonzero((fs.sheet.vertex_role == "axis") & (fs.sheet.vertex_anchor == corner))
+    assert len(axis_pts) == 3
+    outside = (pos[axis_pts] > 1.0 + 1e-9).any(axis=1)  # outside the unit cube = in front of a face
+    assert outside.all()
+    assert fs.report["tuck_points_in_front"] >= 3
+    assert fs.report["inexact_vertex_molecules"]["no_closure"] == [corner]
+    assert fs.report["penetrating_segments"] == 0
+
+
+def test_penetration_check_finds_a_tuck_through_a_face(folds):
+    res, fs = folds["grid"]
+    pos = fs.state.vertices_coords.copy()
+    _, normals = surface_fold_angles(res.surface, res.surface.halfedges())
+    inner = np.flatnonzero(fs.sheet.vertex_role == "vertex")
+    pos[inner[0]] = res.surface.vertices[fs.sheet.vertex_anchor[inner[0]]] + [0.2, 0.3, 0.15]
+    rep = penetrations(res.surface, fs.sheet, pos, normals)
+    assert rep["tuck_points_in_front"] >= 1
+    assert rep["penetrating_segments"] >= 1
+
+
+def test_surface_panels_dihedrals(folds):
+    """The panels of an origamized fold: its 6 faces, each side on a surface edge a one-face crease
+    folding by the surface's dihedral there (Q*bert: +-90 degrees), the boundary sides B."""
+    res, fs = folds["qbert"]
+    from fabkit.model import Motion
+    from fabkit.origamizer.folded import tuck_metadata
+
+    state = tuck_metadata(fs.state, fs.sheet, fs.report)
+    motion = Motion(state.crease_pattern, state.vertices_coords[None], state.edges_foldAngle[None], np.array([100.0]))
+    sub, info = surface_panels(motion)
+    assert info["surface_faces"] == 6 and sub.crease_pattern.num_faces == 6
+    assert info["tuck_depth"] == pytest.approx(fs.report["tuck_depth"])
+    cp = sub.crease_pattern
+    crease = cp.edges_assignment != "B"
+    assert crease.sum() == 12  # 6 interior surface edges, seen from both faces
+    assert np.allclose(np.abs(sub.edges_foldAngle[0][crease]), np.pi / 2, atol=1e-9)
+    # the sign is the surface's own: valley where the surface folds toward its front
+    rho, _ = surface_fold_angles(res.surface, res.surface.halfedges())
+    assert sorted(np.round(sub.edges_foldAngle[0][crease], 9)) == sorted(np.round(np.repeat(rho[rho != 0], 2), 9))
+    assert surface_panels(Motion(res.sheet.cp.__class__(np.zeros((3, 2)) + [[0, 0], [1, 0], [0, 1]],
+                                                         np.array([[0, 1], [1, 2], [2, 0]])),
+                                 np.zeros((1, 3, 3)), np.zeros((1, 3)), np.array([100.0]))) is None
+
+
+def _cli(argv, capsys):
+    from fabkit.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    out = capsys.readouterr()
+    return exit_.value.code, out.out, out.err
+
+
+def test_cli_folded_goes_on_to_panels(tmp_path, capsys):
+    pytest.importorskip("build123d")
+    cp_out, folded, png = tmp_path / "q.fold", tmp_path / "qf.fold", tmp_path / "q.png"
+    code, out, err = _cli(["origamize", str(MESHES / "qbert.obj"), "-o", str(cp_out), "--folded", str(folded),
+                           "--png", str(png)], capsys)
+    assert code == 0, err
+    assert "vertex tucks 1 of 1 isometric" in out and "tuck depth" in out
+    assert (tmp_path / "q-folded.png").exists()
+    data = json.loads(folded.read_text())
+    flat = json.loads(cp_out.read_text())
+    # the crease pattern written is the one that folds: the same vertices as the folded form
+    assert len(flat["vertices_coords"]) == len(data["vertices_coords"])
+    code, out, err = _cli(["panels", str(folded), "--thickness", "0.02", "--percent", "100",
+                           "--step", str(tmp_path / "q.step"), "--style", "tapered"], capsys)
+    assert code == 0, err
+    assert "panels of its 6 surface faces" in out and "6 panels" in out
+    assert (tmp_path / "q.step").exists()
