@@ -122,8 +122,9 @@ SADDLE_KICK = 1e-3
 MAX_SADDLE_ESCAPES = 3
 """Escapes from saddles per solve."""
 
-PREDICTOR_WEIGHT = 3.05
-"""Largest Lagrange weight (in size) of a three-state extrapolation (see ``_predicted_start``)."""
+DENSE_EIGEN_DOFS = 1500
+"""Free dofs up to which a saddle's most negative mode comes from a dense eigensolver
+(reproducible to the bit; about 0.2 s at the limit), above it from shift-invert Lanczos."""
 
 PREDICTOR_JUMP = 2.0
 """A load step solved from an extrapolated start that lands this many steps (or 5% of the
@@ -448,12 +449,20 @@ def _escape_saddle(
     factor.lu = lu
     if factor.negatives == 0:
         return x, rho, iterations, energies, True
-    op = spla.LinearOperator(H.shape, matvec=lambda b: factor.solve(lu, np.asarray(b, dtype=float).ravel()))
-    try:
-        # shift-invert about 0: 'SA' takes the most negative 1 / lambda, a negative eigenvalue's
-        values, vectors = spla.eigsh(H, k=1, sigma=0.0, which="SA", OPinv=op, tol=1e-6, maxiter=300)
-    except (spla.ArpackNoConvergence, ValueError, RuntimeError):
-        return x, rho, iterations, energies, True
+    if H.shape[0] <= DENSE_EIGEN_DOFS:
+        # dense: bit-reproducible (ARPACK's result varies in its last digits from run to run,
+        # and a symmetric pattern's path follows the kick's)
+        import scipy.linalg
+
+        values, vectors = scipy.linalg.eigh(H.toarray(), subset_by_index=[0, 0])
+    else:
+        op = spla.LinearOperator(H.shape, matvec=lambda b: factor.solve(lu, np.asarray(b, dtype=float).ravel()))
+        v0 = np.random.default_rng(0).standard_normal(H.shape[0])  # not a constant: a symmetric mode is orthogonal to it
+        try:
+            # shift-invert about 0: 'SA' takes the most negative 1 / lambda, a negative eigenvalue's
+            values, vectors = spla.eigsh(H, k=1, sigma=0.0, which="SA", OPinv=op, tol=1e-6, maxiter=300, v0=v0)
+        except (spla.ArpackNoConvergence, ValueError, RuntimeError):
+            return x, rho, iterations, energies, True
     if not (values < 0).any():
         return x, rho, iterations, energies, True
     v = vectors[:, int(np.argmin(values))]
@@ -526,7 +535,7 @@ def solve_steps(
     x = np.column_stack([cp.vertices_coords, np.zeros(cp.num_vertices)])
     reference = np.zeros(len(model.hinges))
     ratio = 1.0  # load fraction / percent reached, from the last step
-    # (fraction reached, x) of the last steps, from the flat sheet (near flat, the fold is nearly
+    # (fraction reached, x) of the last two steps, from the flat sheet (near flat, the fold is nearly
     # linear in percent: the seeded state's successor starts on the line through both)
     history: list[tuple[float, NDArray]] = [(0.0, x.copy())]
     loads_seen: list[tuple[float, float]] = []  # (fraction reached, load) of the last two steps
@@ -566,7 +575,7 @@ def solve_steps(
             x, reference = before
             pending[:0] = [0.5 * (last + p), p]
             continue
-        if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD and passed is not None:
+        if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD and passed is not None and reached < goal:
             raise InputError(
                 f"the compliant model cannot stop at {p:.4g}%: under a load of {100 * lam:.4g}% of the targets "
                 f"the fold snaps through, the crease furthest along jumps from {100 * reached:.4g}% to "
@@ -574,7 +583,7 @@ def solve_steps(
             )
         if exact and abs(reached - goal) > 1e-6 and lam < MAX_LOAD:
             raise InputError(
-                f"the compliant model's load search stopped at {100 * reached:.4g}% of the {p:.4g}% asked "
+                f"the compliant model's load search stopped at {100 * reached:.6g}% of the {p:.4g}% asked "
                 f"(load {100 * lam:.4g}% of the targets): the crease furthest along does not follow the load "
                 "smoothly here; try more --steps or the rigid model"
             )
@@ -588,8 +597,7 @@ def solve_steps(
             )
         ratio = lam / max(reached, 1e-300)
         loads_seen = loads_seen[-1:] + [(reached, lam)]
-        # the flat sheet serves the step after the seed only (a linear start from it and the seed)
-        history = [h for h in history[-2:] if h[0] > 0 or len(history) == 1] + [(reached, x.copy())]
+        history = history[-1:] + [(reached, x.copy())]
         wrong = creases[reference[creases] * np.sign(target[creases]) < -FLIP_TOLERANCE]
         records.append(
             StepRecord(float(100 * reached), energies[-1][-1], iterations, energies,
@@ -631,26 +639,20 @@ def _predicted_load(seen: list[tuple[float, float]], goal: float, ratio: float) 
 def _predicted_start(
     model: BarHinge, history: list[tuple[float, NDArray]], goal: float, x: NDArray, reference: NDArray,
 ) -> tuple[NDArray, NDArray]:
-    """The start of the next load step: the path extrapolated (Lagrange, in percent) through the
-    last three states, else through the last two, else the last state.
+    """The start of the next load step: the path extrapolated linearly (in percent) through the
+    last two states, else the last state.
 
-    Through three states only when no Lagrange weight exceeds ``PREDICTOR_WEIGHT`` in size:
-    the weights grow as the states' percents bunch up relative to the step ahead (3 at even
-    spacing), and with them the noise of each state's solve. An extrapolation that turns a
-    hinge more than ``PREDICTOR_TURN`` from the last state (or through its other face) is not
-    used: the path bends too sharply there.
+    Linear, not through three states: the intermediate steps are solved loosely
+    (``STEP_DECREMENT_TOLERANCE``) at uneven percents, and a quadratic's weights (about 3)
+    amplify their noise into membrane strain. Its starts were nearer in energy but had
+    hundreds of negative Hessian eigenvalues (compressed bars): 70 x 70 Miura, 197
+    factorisations to 90% where the line takes 115 (40 x 40: 102 and 104). An extrapolation
+    that turns a hinge more than ``PREDICTOR_TURN`` from the last state (or through its other
+    face) is not used: the path bends too sharply there.
     """
-    def spaced(points: list) -> bool:
-        return len(points) >= 2 and min(abs(a[0] - b[0]) for a, b in zip(points, points[1:])) > 1e-9
-
-    points = history[-3:]
-    if not spaced(points) or (
-        len(points) == 3 and np.abs(_lagrange_weights([p for p, _ in points], goal)).max() > PREDICTOR_WEIGHT
-    ):
-        points = points[-2:]
-    if not spaced(points):
+    if len(history) < 2 or abs(history[1][0] - history[0][0]) <= 1e-9:
         return x, reference
-    guess = _extrapolate(points, goal)
+    guess = _extrapolate(history, goal)
     turned = unwrapped_angles(model, guess, reference)
     if np.all(np.abs(turned - reference) <= PREDICTOR_TURN) and np.all(
         np.abs(turned) <= np.maximum(np.abs(reference), np.pi)
@@ -659,20 +661,10 @@ def _predicted_start(
     return x, reference
 
 
-def _lagrange_weights(nodes: list[float], p: float) -> NDArray[np.float64]:
-    """Weights (k,) of the Lagrange polynomial through ``nodes`` evaluated at ``p``."""
-    out = np.ones(len(nodes))
-    for j, pj in enumerate(nodes):
-        for k, pk in enumerate(nodes):
-            if k != j:
-                out[j] *= (p - pk) / (pj - pk)
-    return out
-
-
 def _extrapolate(points: list[tuple[float, NDArray]], p: float) -> NDArray[np.float64]:
-    """Lagrange extrapolation of states (fraction, x) to fraction ``p``."""
-    w = _lagrange_weights([q for q, _ in points], p)
-    return sum(wj * xj for wj, (_, xj) in zip(w, points))
+    """Two states (fraction, x) extrapolated linearly to fraction ``p``."""
+    (p0, x0), (p1, x1) = points
+    return x1 + (p - p1) / (p1 - p0) * (x1 - x0)
 
 
 def _load_for_percent(

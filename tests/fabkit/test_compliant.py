@@ -383,3 +383,6 @@ def test_a_saddle_of_the_symmetric_path_is_left_for_a_minimum(monkeypatch) -> No
     assert converged and factor.saddle_escapes >= 1
     assert lowest(xm, rm) > 0.0
     assert energy(model, xm, load, rm) < energy(model, xs, load, rs)
+    # the escape is reproducible to the bit (the path of a symmetric pattern follows its kick)
+    again = S._newton(model, x0, load, r0, S.Newton(), scale, S.Factor())[0]
+    assert np.array_equal(again, xm)
