@@ -864,36 +864,54 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
     aim = apart & on_target
     hold = apart & ~on_target
     g_floor = np.minimum(0.0, g0[hold]) - 1e-12
-    # independent equality rows (the ring sums of a closed set of edges are dependent)
-    X = np.vstack([x0[None], x0[None] + 1e-7 * np.eye(len(x0))])
-    J_eq = ((quantities(X)[2][1:] - quantities(X)[2][0]) / 1e-7).T
-    from scipy.linalg import qr
-
-    _, R, piv = qr(J_eq.T, pivoting=True, mode="economic")
-    rank = int((np.abs(np.diag(R)) > 1e-8 * max(np.abs(R[0, 0]), 1e-300)).sum()) if R.size else 0
-    rows = np.sort(piv[:rank])
+    # Jacobians by finite differences over colour groups of columns that share no ring
+    # (Curtis-Powell-Reid): every output depends on the unknowns of one ring (or one unknown)
+    cols_var = np.concatenate([loc.move_theta, loc.move_w])
+    pattern = _output_pattern(loc, held, k, cols_var)
+    groups = _column_groups(loc, cols_var)
     h = 1e-7
 
-    def linearise(x):
-        X = np.vstack([x[None], x[None] + h * np.eye(len(x))])
-        g, ineq, eq = quantities(X)
-        G = np.concatenate([g[:, aim], g[:, hold] - g_floor, ineq - floor], axis=1)
-        E = eq[:, rows] - eq0[rows]
-        return G[0], (G[1:] - G[0]).T / h, E[0], (E[1:] - E[0]).T / h
+    def jacobians(x):
+        """Values and Jacobians (outputs x columns, dense) of g, ineq, eq at x, 1 + #groups evaluations."""
+        X = np.repeat(x[None], 1 + len(groups), axis=0)
+        for r, cols in enumerate(groups, start=1):
+            X[r, cols] += h
+        out = []
+        for part, P in zip(quantities(X), pattern):
+            D = (part[1:] - part[0]) / h  # (groups, outputs)
+            J = np.zeros((part.shape[1], len(x)))
+            for r, cols in enumerate(groups):
+                J[:, cols] = P[:, cols] * D[r][:, None]
+            out.append((part[0], J))
+        return out
 
-    def restore(x, pinv):
-        """Back onto the equalities (Newton steps, least change, the step's pseudo-inverse Jacobian)."""
+    (_, _), (_, _), (_, J_eq0) = jacobians(x0)
+    # independent equality rows (the ring sums of a closed set of edges are dependent)
+    from scipy.linalg import qr
+
+    _, R, piv = qr(J_eq0.T, pivoting=True, mode="economic")
+    rank = int((np.abs(np.diag(R)) > 1e-8 * max(np.abs(R[0, 0]), 1e-300)).sum()) if R.size else 0
+    rows = np.sort(piv[:rank])
+
+    def linearise(x):
+        (g, Jg), (ineq, Ji), (eq, Je) = jacobians(x)
+        G = np.concatenate([g[aim], g[hold] - g_floor, ineq - floor])
+        JG = np.concatenate([Jg[aim], Jg[hold], Ji])
+        return G, JG, eq[rows] - eq0[rows], Je[rows]
+
+    def restore(x, step):
+        """Back onto the equalities (Newton steps, least change, ``step`` = the step's min-norm solve)."""
         for _ in range(12):
             E = quantities(x[None])[2][0, rows] - eq0[rows]
             if np.abs(E).max(initial=0.0) < 1e-13:
                 return x
-            x = x - pinv @ E
+            x = x - step(E)
         for _ in range(4):  # slow convergence: full Newton steps
-            X = np.vstack([x[None], x[None] + h * np.eye(len(x))])
-            E = quantities(X)[2][:, rows] - eq0[rows]
-            if np.abs(E[0]).max(initial=0.0) < 1e-13:
+            (_, _), (_, _), (eq, Je) = jacobians(x)
+            E = eq[rows] - eq0[rows]
+            if np.abs(E).max(initial=0.0) < 1e-13:
                 break
-            x = x - np.linalg.lstsq(((E[1:] - E[0]) / h).T, E[0], rcond=None)[0]
+            x = x - _min_norm_solver(Je[rows])(E)
         return x
 
     def state(x):
@@ -906,13 +924,13 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
     cur = state(x)[0]
     rho = 0.05
     it = 0
-    pinv = None
+    step = None
     for it in range(1, iterations + 1):
         if cur <= 0.0:
             break
-        if pinv is None:
+        if step is None:
             G, JG, E, JE = linearise(x)
-            pinv = np.linalg.pinv(JE, rcond=1e-10)
+            step = _min_norm_solver(JE)
             JG[np.abs(JG) < 1e-12] = 0.0
         # dx (n), s (na) >= 0:  G_aim + J dx + s >= 0;  G_rest + J dx >= 0;  E + JE dx = 0;  |dx| <= rho
         # (only the rows a step within the trust region can violate)
@@ -929,12 +947,12 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
             if rho < 1e-6:
                 break
             continue
-        trial = restore(x + res.x[:n], pinv)
+        trial = restore(x + res.x[:n], step)
         new, hard, eqr = state(trial)
         if hard >= -1e-9 and eqr < 1e-9 and new < cur:
             x, cur = trial, new
             rho = min(2 * rho, 1.0)
-            pinv = None
+            step = None
         else:
             rho *= 0.3
             if rho < 1e-6:
@@ -947,6 +965,66 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
     theta, y = theta.copy(), y.copy()
     theta[loc.allv], y[loc.allv] = th[0], yy[0]
     return theta, y
+
+
+def _min_norm_solver(J: NDArray):
+    """E -> the least-norm dx with J dx = E (J (m, n) of full row rank: Cholesky of J J^T; else pinv)."""
+    from scipy.linalg import LinAlgError, cho_factor, cho_solve
+
+    try:
+        fac = cho_factor(J @ J.T)
+        return lambda E: J.T @ cho_solve(fac, E)
+    except LinAlgError:
+        P = np.linalg.pinv(J, rcond=1e-10)
+        return lambda E: P @ E
+
+
+def _column_groups(loc: _Local, cols_var: NDArray) -> list[NDArray[np.int64]]:
+    """Columns (local unknown ``cols_var[c]`` each) greedily grouped so no two in a group share a ring."""
+    n_rings = len(loc.vertices)
+    in_ring = np.zeros((len(loc.allv), n_rings), dtype=bool)
+    in_ring[loc.lvar, loc.ring_of] = True
+    groups: list[list[int]] = []
+    used: list[NDArray] = []  # rings (bool) and unknowns (set) taken by each group
+    taken_vars: list[set] = []
+    for c, v in enumerate(cols_var.tolist()):
+        rings_c = in_ring[v]
+        for gi in range(len(groups)):
+            if v not in taken_vars[gi] and not (used[gi] & rings_c).any():
+                groups[gi].append(c)
+                used[gi] |= rings_c
+                taken_vars[gi].add(v)
+                break
+        else:
+            groups.append([c])
+            used.append(rings_c.copy())
+            taken_vars.append({v})
+    return [np.asarray(g, dtype=np.int64) for g in groups]
+
+
+def _output_pattern(loc: _Local, held: tuple[str, ...], k: NDArray, cols_var: NDArray) -> tuple[NDArray, ...]:
+    """Structural dependence (outputs x columns, bool) of the g, ineq and eq rows of ``_repair_once``.
+
+    Every output belongs to one ring (depends on that ring's unknowns) or to one unknown.
+    """
+    n_rings = len(loc.vertices)
+    in_ring = np.zeros((n_rings, len(loc.allv)), dtype=bool)
+    in_ring[loc.ring_of, loc.lvar] = True
+    onto = in_ring[:, cols_var]  # (rings, columns)
+
+    def var_rows(v):
+        return np.asarray(v)[:, None] == cols_var[None, :]
+
+    g = onto[loc.ring_of[k]]
+    parts = [onto[loc.ring_of], var_rows(loc.theta_ub), var_rows(loc.lvar[loc.nonneg])]
+    if "convex_paper" in held:
+        parts.append(var_rows(loc.theta_out))
+    if "Theta_range" in held or "Theta_range_inner" in held:
+        T = onto[loc.ring_of[loc.turning]]
+        parts += [T, T]
+    ineq = np.concatenate(parts)
+    eq = np.concatenate([np.repeat(onto, 2, axis=0), onto])
+    return g, ineq, eq
 
 
 def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, ...], invalid_at,
