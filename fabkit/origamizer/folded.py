@@ -16,8 +16,8 @@ over-determined by one per trivalent tree when the tuck ends stay in their proxi
 freedom comes from the tuck ends: each end may bend along a crease pair (corner P_i to a
 point b of the axis, and its mirror Q_i to b; Kawasaki holds at b by symmetry), turning the
 end triangle (x_i, A, b) about the line x_i b. Per molecule a small least-squares solve
-(scipy ``least_squares``, analytic Jacobian) over the ridge nodes, the bend angles and where
-the bends meet the axis, without bends first, then with; restarts from perturbed starts. The
+(Levenberg-Marquardt, analytic Jacobian, a batch of starts at once) over the ridge nodes, the
+bend angles and where the bends meet the axis, without bends first, then with. The
 molecules are independent (the edge tucks stay on their bisecting proxies), and the bend
 creases exist only where a bend is used: :func:`fold_sheet` returns the sheet with them.
 
@@ -186,22 +186,80 @@ def _molecule_problem(faces: list, role: NDArray, ends_of: dict, flat: NDArray):
     return pairs, rest, inner, leaves, ends
 
 
+def _leaf_frames(A0: NDArray, run: NDArray, g: NDArray, t: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Bent tuck ends of a batch of trials: leaf positions from x_i (K, L, 3) and their derivatives
+    (K, L, 3) by the bend angle ``g`` (K, L) rad and by ``t`` (K, L), where the bend crease meets the
+    axis at share s = lo + (hi - lo)(1 + sin t)/2 of it (``BEND_AT``; t unbounded).
+
+    The end triangle (x_i, A, b) turns by g about the unit line k from x_i to b = A + s run:
+    L = R(k, g) A0 (Rodrigues), ``A0`` (L, 3) = A - x_i, ``run`` (L, 3) from A to the axis's far end.
+    """
+    lo, hi = BEND_AT
+    s = lo + (hi - lo) * 0.5 * (1.0 + np.sin(t))
+    raw = A0 + s[..., None] * run
+    size = np.linalg.norm(raw, axis=-1, keepdims=True)
+    k = raw / np.maximum(size, 1e-300)
+    c, sn = np.cos(g)[..., None], np.sin(g)[..., None]
+    kv = np.einsum("...i,...i->...", k, A0)[..., None]
+    kxv = np.cross(k, A0)
+    leaf = A0 * c + kxv * sn + k * kv * (1 - c)
+    d_g = -A0 * sn + kxv * c + k * kv * sn
+    dk = (run - k * np.einsum("...i,...i->...", k, run)[..., None]) / np.maximum(size, 1e-300)
+    d_s = np.cross(dk, A0) * sn + (dk * kv + k * np.einsum("...i,...i->...", dk, A0)[..., None]) * (1 - c)
+    return leaf, d_g, d_s * (0.5 * (hi - lo) * np.cos(t))[..., None]
+
+
+def _share(t: NDArray) -> NDArray:
+    """Share of the axis (see :func:`_leaf_frames`) at parameter ``t``."""
+    lo, hi = BEND_AT
+    return lo + (hi - lo) * 0.5 * (1.0 + np.sin(t))
+
+
+def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float) -> tuple[NDArray, NDArray]:
+    """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z)`` (K, n) -> residuals (K, m),
+    Jacobians (K, m, n). Returns the trials (K, n) and their largest residuals (K,). Each trial keeps
+    its own damping; a trial stops moving once its residuals are all within ``tol``."""
+    r, J = fun_jac(z)
+    cost = np.einsum("km,km->k", r, r)
+    lam = np.full(len(z), 1e-3)
+    n = z.shape[1]
+    eye = np.eye(n)
+    for _ in range(iterations):
+        live = (np.abs(r).max(axis=1) > tol) & (lam < 1e12)
+        if not live.any():
+            break
+        JtJ = np.einsum("kmi,kmj->kij", J[live], J[live])
+        grad = np.einsum("kmi,km->ki", J[live], r[live])
+        diag = np.einsum("kii->ki", JtJ)
+        A = JtJ + lam[live, None, None] * (diag[:, :, None] * eye + 1e-9 * eye)
+        step = -np.linalg.solve(A, grad[..., None])[..., 0]
+        trial = z[live] + step
+        r_new, J_new = fun_jac(trial)
+        cost_new = np.einsum("km,km->k", r_new, r_new)
+        better = cost_new < cost[live]
+        idx = np.flatnonzero(live)
+        ok = idx[better]
+        z[ok], r[ok], J[ok], cost[ok] = trial[better], r_new[better], J_new[better], cost_new[better]
+        lam[ok] = np.maximum(lam[ok] / 3.0, 1e-12)
+        lam[idx[~better]] *= 4.0
+    return z, np.abs(r).max(axis=1, initial=0.0)
+
+
 def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
-                  scale: float, start_dir, front, *, restarts: int = 6, seed: int = 0,
-                  max_nfev: int = 80, star: NDArray | None = None) -> MoleculeFold:
+                  scale: float, start_dir, front, *, restarts: int = 48, seed: int = 0,
+                  iterations: int = 60, star: NDArray | None = None) -> MoleculeFold:
     """Fold one molecule (its CP faces ``faces``) with corners at ``X``: the ridge nodes and, where
-    needed, the bend angles of its tuck ends, by least squares over restarts.
+    needed, the bend angles of its tuck ends, by batched Levenberg-Marquardt over many starts.
 
     ``start_dir(points)`` gives a first direction (K, 3) of every inner point from X;
     ``front(points, positions)`` counts the points in front of the vertex's star, ``star`` (T, 3, 3)
     the surface's triangles at the vertex (crossings of the molecule and its tuck ends with them
-    and with each other count as in front: :func:`_local_crossings`). Without bends
-    first (the tuck ends stay in their proxies); with bends when that does not close exactly
-    and behind. The best candidate has the fewest points in front and crossings (none: behind),
-    then is exact (error <= EXACT).
+    and with each other count as in front: :func:`_local_crossings`). Without bends first (the
+    tuck ends stay in their proxies: the first start and three nudged ones); then with bends,
+    ``restarts`` starts at once (the first direction, then perturbed ones with random bends).
+    The best candidate has the fewest points in front and crossings (none: behind), then is
+    exact (error <= EXACT), then the fewest tuck crossings and the smallest bends.
     """
-    from scipy.optimize import least_squares
-
     pairs, rest, inner, leaves, ends_k = _molecule_problem(faces, role, ends_of, flat)
     n_in, n_end = len(inner), len(leaves)
     index = {int(p): k for k, p in enumerate(inner)}
@@ -211,11 +269,6 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
                        for p in inner])
     A0 = ends.start[ends_k] - X
     run = ends.far_pos[ends_k] - ends.start[ends_k]
-
-    def leaves_at(g: NDArray, share: NDArray) -> NDArray:
-        axis = A0 + share[:, None] * run
-        axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
-        return _rotate(A0, axis, g) + X
     kind = np.zeros(pairs.shape, dtype=np.int64)  # 0 fixed corner, 1 inner, 2 leaf
     slot = np.zeros(pairs.shape, dtype=np.int64)
     for r in range(len(pairs)):
@@ -226,89 +279,86 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
             elif p in leaf_index:
                 kind[r, c], slot[r, c] = 2, leaf_index[p]
     live = (kind > 0).any(axis=1)
-    pairs, rest, kind, slot = pairs[live], rest[live], kind[live], slot[live]
     apart = float(rest[~live].max(initial=0.0)) / scale  # two corners of one piece, both at X
-
-    def place(z: NDArray, bend: bool) -> tuple[NDArray, NDArray]:
-        if not bend:
-            return X + scale * z[: 3 * n_in].reshape(-1, 3), A0 + X
-        g, share = z[3 * n_in: 3 * n_in + n_end], z[3 * n_in + n_end:]
-        return X + scale * z[: 3 * n_in].reshape(-1, 3), leaves_at(g, share)
-
+    pairs, rest, kind, slot = pairs[live], rest[live], kind[live], slot[live]
     row_of = np.where(kind == 1, slot, np.where(kind == 2, n_in + slot, n_in + n_end))
+    rows = np.arange(len(pairs))
 
-    def coords(z, bend):
-        q, leaf = place(z, bend)
-        table = np.concatenate([q, leaf, X[None, :]])
-        return table[row_of], leaf
-
-    def fun(z, bend):
-        P, _ = coords(z, bend)
-        return (np.linalg.norm(P[:, 1] - P[:, 0], axis=1) - rest) / scale
-
-    def jac(z, bend):
-        P, _ = coords(z, bend)
-        d = P[:, 1] - P[:, 0]
-        n = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None] / scale
-        J = np.zeros((len(pairs), len(z)))
-        rows = np.arange(len(pairs))
+    def fun_jac(z: NDArray, bend: bool) -> tuple[NDArray, NDArray]:
+        """Residuals (K, P): side-length errors over ``scale``; Jacobians (K, P, n)."""
+        K = len(z)
+        q = scale * z[:, : 3 * n_in].reshape(K, n_in, 3)
+        if bend:
+            g, t = z[:, 3 * n_in: 3 * n_in + n_end], z[:, 3 * n_in + n_end:]
+            leaf, d_g, d_s = _leaf_frames(A0, run, g, t)
+        else:
+            leaf = np.broadcast_to(A0, (K, n_end, 3))
+        table = np.concatenate([q, leaf, np.zeros((K, 1, 3))], axis=1)
+        d = table[:, row_of[:, 1]] - table[:, row_of[:, 0]]
+        length = np.linalg.norm(d, axis=2)
+        u = d / np.maximum(length, 1e-300)[..., None]
+        J = np.zeros((K, len(pairs), z.shape[1]))
         for c, sign in ((0, -1.0), (1, 1.0)):
             m = kind[:, c] == 1
             for a in range(3):
-                np.add.at(J, (rows[m], 3 * slot[m, c] + a), sign * scale * n[m, a])
-            if bend:
-                m = kind[:, c] == 2
+                J[:, rows[m], 3 * slot[m, c] + a] += sign * u[:, m, a]
+            m = kind[:, c] == 2
+            if bend and m.any():
                 k = slot[m, c]
-                g, share = z[3 * n_in: 3 * n_in + n_end], z[3 * n_in + n_end:]
-                h = 1e-7
-                dg = (leaves_at(g + h, share) - leaves_at(g - h, share)) / (2 * h)
-                ds = (leaves_at(g, share + h) - leaves_at(g, share - h)) / (2 * h)
-                np.add.at(J, (rows[m], 3 * n_in + k), sign * np.einsum("ij,ij->i", n[m], dg[k]))
-                np.add.at(J, (rows[m], 3 * n_in + n_end + k), sign * np.einsum("ij,ij->i", n[m], ds[k]))
-        return J
+                J[:, rows[m], 3 * n_in + k] += sign * np.einsum("kpi,kpi->kp", u[:, m], d_g[:, k]) / scale
+                J[:, rows[m], 3 * n_in + n_end + k] += sign * np.einsum("kpi,kpi->kp", u[:, m], d_s[:, k]) / scale
+        return (length - rest) / scale, J
 
     rng = np.random.default_rng(seed)
-    best = None
     first = start_dir(inner) if n_in else np.zeros((0, 3))
     # a symmetric start (the grid's square molecule) is a critical point: nudge it
     first = first + 1e-3 * rng.standard_normal(first.shape)
-    for attempt in range(restarts + 1):
-        for bend in ((False, True) if attempt == 0 else (True,)):
-            lo_s, hi_s = BEND_AT
-            if attempt == 0:
-                dirs = first
-                g0, s0 = np.zeros(n_end), np.full(n_end, hi_s - 0.05)
+
+    def starts(count: int, spread: float) -> NDArray:
+        dirs = first[None] + spread * rng.standard_normal((count, *first.shape))
+        dirs[0] = first
+        dirs /= np.maximum(np.linalg.norm(dirs, axis=2, keepdims=True), 1e-300)
+        return (radius[None, :, None] * dirs / scale).reshape(count, -1)
+
+    best = None
+    batches = [(False, starts(4, 0.05))]
+    if n_end:
+        z = starts(max(restarts, 1), 0.6)
+        g0 = rng.uniform(-np.pi, np.pi, (len(z), n_end))
+        t0 = rng.uniform(-np.pi / 2, np.pi / 2, (len(z), n_end))
+        g0[0], t0[0] = 1e-3, np.arcsin(2 * (BEND_AT[1] - 0.05 - BEND_AT[0]) / (BEND_AT[1] - BEND_AT[0]) - 1)
+        batches.append((True, np.concatenate([z, g0, t0], axis=1)))
+    for bend, z0 in batches:
+        if len(pairs) and z0.shape[1]:
+            z, err = _batched_lm(lambda z_, b=bend: fun_jac(z_, b), z0.copy(), iterations=iterations, tol=1e-13)
+        else:
+            z, err = z0, np.zeros(len(z0))
+        err = np.maximum(err, apart)
+        g_all = z[:, 3 * n_in: 3 * n_in + n_end] if bend else np.zeros((len(z), n_end))
+        g_all = np.mod(g_all + np.pi, 2 * np.pi) - np.pi
+        # candidates: the exact ones by their bends (smallest first), then the closest few
+        exact = np.flatnonzero(err <= EXACT)
+        order = list(exact[np.argsort(np.abs(g_all[exact]).sum(axis=1))][:16])
+        order += [k for k in np.argsort(err)[:4] if err[k] > EXACT]
+        for k in order:
+            q = X + scale * z[k, : 3 * n_in].reshape(-1, 3)
+            if bend:
+                leaf = _leaf_frames(A0, run, z[k, 3 * n_in: 3 * n_in + n_end][None], z[k, 3 * n_in + n_end:][None])[0][0] + X
+                share = _share(z[k, 3 * n_in + n_end:])
             else:
-                dirs = first + 0.6 * rng.standard_normal(first.shape)
-                dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-300)
-                g0, s0 = rng.uniform(-np.pi, np.pi, n_end), rng.uniform(lo_s, hi_s, n_end)
-            # unknowns: inner points from X in units of the mean edge, bend angles, bend places
-            z0 = np.concatenate([(radius[:, None] * dirs / scale).ravel()] + ([g0, s0] if bend else []))
-            n_free = 3 * n_in + (n_end if bend else 0)
-            lo = np.concatenate([np.full(n_free, -np.inf), np.full(len(z0) - n_free, lo_s)])
-            hi = np.concatenate([np.full(n_free, np.inf), np.full(len(z0) - n_free, hi_s)])
-            if len(pairs) and len(z0):
-                res = least_squares(fun, z0, jac=jac, args=(bend,), method="trf", tr_solver="exact",
-                                    bounds=(lo, hi), ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_nfev)
-                z = res.x
-            else:
-                z = z0
-            err = max(apart, float(np.abs(fun(z, bend)).max(initial=0.0)) if len(pairs) else 0.0)
-            q, leaf = place(z, bend)
-            pts = np.concatenate([inner, leaves])
-            pos = np.concatenate([q, leaf])
-            g = z[3 * n_in: 3 * n_in + n_end] if bend else np.zeros(n_end)
-            share = z[3 * n_in + n_end:] if bend else np.zeros(n_end)
+                leaf, share = A0 + X, np.zeros(n_end)
+            g = np.where(np.abs(g_all[k]) > 1e-12, g_all[k], 0.0)
+            pts, pos = np.concatenate([inner, leaves]), np.concatenate([q, leaf])
             through, crossing = _local_crossings(faces, role, X, inner, q, leaves, leaf, ends, ends_k,
                                                  share if bend else None, star)
             n_front = int(front(pts, pos)) + through
-            g = np.where(np.abs(g) > 1e-12, np.mod(g + np.pi, 2 * np.pi) - np.pi, 0.0)
+            e = float(err[k])
             # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
             # then the fewest tuck crossings
-            key = (n_front, err > EXACT, crossing, err if err > EXACT else float(np.abs(g).sum()))
+            key = (n_front, e > EXACT, crossing, e if e > EXACT else float(np.abs(g).sum()))
             if best is None or key < best[0]:
-                best = (key, MoleculeFold(pts, pos, ends_k, g, share, err, n_front))
-            if err <= EXACT and n_front == 0 and crossing == 0:
+                best = (key, MoleculeFold(pts, pos, ends_k, g, share if bend else np.zeros(n_end), e, n_front))
+            if e <= EXACT and n_front == 0 and crossing == 0:
                 return best[1]
     return best[1]
 
@@ -384,7 +434,7 @@ class FoldedSheet:
     report: dict
 
 
-def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 6) -> FoldedSheet:
+def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 48) -> FoldedSheet:
     """Fold ``sheet`` onto ``surface``: faces exact, edge tucks on bisecting proxies, every
     vertex-tucking molecule by :func:`fold_molecule` (see the module docstring)."""
     he = surface.halfedges()
@@ -406,8 +456,9 @@ def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 6
         for v in face:
             faces_at[v].append(f)
     molecules: dict[int, list] = {}
+    cp_faces = cp.faces_list
     for f in np.flatnonzero(sheet.faces_kind == KIND_VERTEX):
-        molecules.setdefault(int(sheet.faces_source[f]), []).append(cp.faces_list[f])
+        molecules.setdefault(int(sheet.faces_source[f]), []).append(cp_faces[f])
     leaves_of: dict[int, list[int]] = {}
     for k, m in enumerate(ends.point):
         leaves_of.setdefault(int(anchor[m]), []).append(k)
@@ -763,7 +814,8 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
     scale = float(np.ptp(x, axis=0).max())
     surf_tri, _ = _fan(surface.faces)
     crossing = _crossings(pos[segs[:, 0]], pos[segs[:, 1]], x[surf_tri]).sum() if len(segs) else 0
-    tuck_faces = [cp.faces_list[f] for f in np.flatnonzero(sheet.faces_kind != KIND_FACE)]
+    cp_faces = cp.faces_list
+    tuck_faces = [cp_faces[f] for f in np.flatnonzero(sheet.faces_kind != KIND_FACE)]
     tuck_tri, _ = _fan(tuck_faces)
     he = surface.halfedges()
     through = _crossings(x[he.edges[:, 0]], x[he.edges[:, 1]], pos[tuck_tri]).sum() if len(tuck_tri) else 0
@@ -923,7 +975,8 @@ def surface_panels(motion):
         return None
     kinds = np.asarray(kinds, dtype=np.int64).reshape(-1, 2)[:, 0]
     keep = np.flatnonzero(kinds == KIND_FACE)
-    faces = [cp.faces_list[f] for f in keep]
+    cp_faces = cp.faces_list
+    faces = [cp_faces[f] for f in keep]
     used = np.unique(np.concatenate([np.asarray(f) for f in faces]))
     new = np.full(cp.num_vertices, -1, dtype=np.int64)
     new[used] = np.arange(len(used))
