@@ -24,6 +24,11 @@ matters) are found, and each class is packed as a lattice:
    lattice point within reach. Rows may also be stacked a full unit height
    apart, each starting at the sheet's edge (any shift is then free).
    The lattice giving the most parts on a sheet wins.
+4. **Used sheets** (:func:`anchored_positions`, :func:`corner_boxes`): on a
+   sheet that is partly used, a lattice is tried flush with each corner of
+   each free region's box, shifted within a cell, and flush with the corners
+   of the region's outline (the rows beside a part placed first start at its
+   edge), so that strips are filled from their edges.
 
 Every position is checked exactly (plain arithmetic on convex no-fit
 polygons, no GEOS) against the lattice itself and against what is already
@@ -33,6 +38,7 @@ on the sheet; the caller (:mod:`cutfiles.nesting`) does the placing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -229,10 +235,21 @@ class Unit:
         return Unit(tuple(np.ascontiguousarray(p @ r.T) for p in self.pieces), self.angles + degrees,
                     self.offsets @ r.T, self.copy_of_piece)
 
-    @property
+    @cached_property
     def bounds(self) -> NDArray:
+        """(4,) box ``x0 y0 x1 y1`` of the unit's pieces, mm."""
         allp = np.vstack(self.pieces)
         return np.concatenate([allp.min(axis=0), allp.max(axis=0)])
+
+    @cached_property
+    def vertices(self) -> NDArray:
+        """(V, 2) the pieces' vertices, unique."""
+        return np.unique(np.round(np.vstack(self.pieces), 12), axis=0)
+
+    @cached_property
+    def area(self) -> float:
+        """Area of the unit's footprints, mm^2 (the pieces do not overlap)."""
+        return float(sum(abs(signed_area(p)) for p in self.pieces))
 
 
 @dataclass(frozen=True)
@@ -374,6 +391,62 @@ def lattice_shifts(lattice: Lattice, steps: tuple[int, int] = (6, 2)) -> NDArray
     """Shifts (S, 2) of a lattice's start, within one cell, to try on a sheet that is partly used."""
     i, j = np.meshgrid(np.arange(steps[0]) / steps[0], np.arange(steps[1]) / steps[1], indexing="ij")
     return np.column_stack([i.ravel() * lattice.v1[0], j.ravel() * lattice.v2[1]])
+
+
+def anchored_positions(lattice: Lattice, box: NDArray, corners: Sequence[int] = (0, 1, 2, 3),
+                       steps: tuple[int, int] | None = (4, 2)) -> list[NDArray]:
+    """Position sets (N, 2) of a lattice whose unit boxes lie in ``box`` (x0 y0 x1 y1), to try on a used sheet.
+
+    The lattice flush with the box's ``corners`` (0 lower left, 1 lower right,
+    2 upper left, 3 upper right: a strip beside other parts is filled from
+    the sheet's edge or from theirs), then shifted from the lower left by
+    fractions ``steps`` of a cell (None: no shifts); duplicates dropped.
+    """
+    base = lattice_positions(lattice, box)
+    if not len(base):
+        return []
+    slack = np.maximum(np.asarray(box[2:]) - (base.max(axis=0) + lattice.unit.bounds[2:]), 0.0)
+    flush = [base, base + (slack[0], 0.0), base + (0.0, slack[1]), base + slack]
+    out = [flush[c] for c in corners]
+    for shift in lattice_shifts(lattice, steps)[1:] if steps else ():
+        moved = lattice_positions(lattice, np.asarray(box) + np.r_[shift, 0.0, 0.0])
+        if len(moved):
+            out.append(moved)
+    seen, unique = set(), []
+    for pos in out:
+        key = (len(pos), *np.round(pos[0], 6), *np.round(pos[-1], 6))
+        if key not in seen:
+            seen.add(key)
+            unique.append(pos)
+    return unique
+
+
+def corner_boxes(region: shapely.Polygon, box: NDArray, tolerance: float = 1.0, max_vertices: int = 12
+                 ) -> list[tuple[NDArray, int]]:
+    """Boxes to anchor a lattice at the corners of a free region: ``(x0 y0 x1 y1, corner)`` pairs.
+
+    For each vertex of the region's outline (simplified by ``tolerance`` mm;
+    none when more than ``max_vertices`` remain, as along a lattice's saw-tooth
+    edge), the part of ``box`` in each quadrant of the vertex into which the
+    region extends, with the quadrant's corner at the vertex (``corner`` as in
+    :func:`anchored_positions`): the rows above a part placed first, and those
+    beside it, each start at its edge.
+    """
+    outline = shapely.simplify(region, tolerance).exterior
+    xy = shapely.get_coordinates(outline)[:-1]
+    if len(xy) > max_vertices:
+        return []
+    x0, y0, x1, y1 = box
+    eps = 1e-3
+    out = []
+    for x, y in xy:
+        for corner, (sx, sy) in enumerate(((1, 1), (-1, 1), (1, -1), (-1, -1))):  # the quadrant the box lies in
+            if not shapely.contains_xy(region, x + sx * eps, y + sy * eps):
+                continue
+            bx = (x, x1) if sx > 0 else (x0, x)
+            by = (y, y1) if sy > 0 else (y0, y)
+            out.append((np.array([bx[0], by[0], bx[1], by[1]]), (0, 1, 2, 3)[corner]))
+    return out
 
 
 def unit_lattices(pieces: Sequence[NDArray], usable: NDArray) -> list[Lattice]:

@@ -10,12 +10,16 @@ a rectangle has two in all).
 
 Repeated parts. Footprints congruent by a rotation and a translation (a
 Miura-ori's 1,000 plies are a handful of shapes) are packed as lattices
-(:mod:`cutfiles.lattice`): each class of at least ``LATTICE_MIN`` members, the
-largest classes first, fills sheets with the lattice of units (the part, or
-the part and its half-turned copy) that holds the most per sheet; on a sheet
-already partly used, the lattice and shift that leave the most units clear of
-what is there (checked exactly). The rest are placed one by one as below,
-into what the lattices leave.
+(:mod:`cutfiles.lattice`): every class of at least ``LATTICE_MIN`` members,
+when the first member's turn comes. Sheet by sheet, the lattice of any class
+(the part, or the part and its half-turned copy, as units), anchored at any
+corner of a free region, that puts the most part area on the sheet clear of
+what is there (checked exactly) is placed, and again, until no unit fits:
+so the strip a lattice leaves at its row ends or its last row takes a lattice
+of another orientation or another class. The first lattice on a sheet is
+chosen by look-ahead: each of the ``_LOOKAHEAD`` best is completed so, and
+the completion with the most part area wins. The rest are placed one by one
+as below, into what the lattices leave.
 
 Exactness. For a footprint ``B`` at one rotation, the positions ``t`` of its
 frame origin that keep it inside the usable rectangle form the inner-fit
@@ -80,6 +84,8 @@ _TOL = 1e-7  # mm
 _QUAD_SEGS = 4
 _CHORD = float(np.cos(np.pi / (4 * _QUAD_SEGS)))  # GEOS arcs are chords: radius x this at their middles
 _PARTIAL_LATTICES = 6  # lattices tried (with shifts) on a sheet that is partly used
+_LOOKAHEAD = 8  # first lattices on a sheet whose greedy completions are compared
+_FREE_SLACK = 1e-6  # mm: a unit touching placed parts has its vertices on the free space's boundary
 _MANY = 16  # trials with more NFPs than this take one union instead of successive differences
 
 
@@ -158,6 +164,27 @@ class _SheetState:
         self.free_area = shapely.area(keep) if keep else np.zeros(0)
         self.eroded.clear()
         self.misses.clear()
+        self._free_shape = self._corner_boxes = None
+
+    def copy(self) -> "_SheetState":
+        """An independent copy to try placements on (the polygons themselves are immutable)."""
+        return _SheetState(list(self.free), list(self.pieces), list(self.piece_bounds))
+
+    def corner_boxes(self) -> list[list[tuple[NDArray, int]]]:
+        """Per free component, :func:`cutfiles.lattice.corner_boxes`; kept until a cut."""
+        if getattr(self, "_corner_boxes", None) is None:
+            from cutfiles.lattice import corner_boxes
+
+            self._corner_boxes = [corner_boxes(g, b) for g, b in zip(self.free, self.free_bounds)]
+        return self._corner_boxes
+
+    def free_shape(self) -> shapely.Geometry:
+        """The free space grown by ``_FREE_SLACK`` (prepared), to test unit vertices against; kept until a cut."""
+        if getattr(self, "_free_shape", None) is None:
+            shape = shapely.buffer(shapely.union_all(np.array(self.free, dtype=object)), _FREE_SLACK, quad_segs=1)
+            shapely.prepare(shape)
+            self._free_shape = shape
+        return self._free_shape
 
     def regions(self, level: int) -> tuple[NDArray, NDArray, NDArray]:
         """Components of the free space eroded by ``EROSION_LEVELS[level]``.
@@ -178,6 +205,25 @@ class _SheetState:
             bounds = shapely.bounds(comps).reshape(-1, 4)
             self.eroded[level] = (bounds, shapely.area(comps), parents[keep])
         return self.eroded[level]
+
+
+@dataclass(eq=False)
+class _ClassPlan:
+    """A congruence class packed as lattices: grown outline (n, 2), lattices best first, members left to place.
+
+    ``where`` maps a member's index to its row in the congruence's arrays;
+    ``area`` is one member's area (mm^2), what a placed member scores.
+    """
+
+    congruence: object
+    outline: NDArray
+    lattices: list
+    where: dict[int, int]
+    todo: list[int]
+    area: float
+
+    def copy(self) -> "_ClassPlan":
+        return _ClassPlan(self.congruence, self.outline, self.lattices, self.where, list(self.todo), self.area)
 
 
 class Nester:
@@ -314,76 +360,175 @@ class Nester:
         self.sheets.append(state)
         return self._commit(index, len(self.sheets) - 1, state, *best)
 
-    def place_class(self, footprints: Sequence[shapely.Polygon], congruence, members: Sequence[int]) -> dict[int, Placement]:
-        """Place congruent footprints as a lattice of units (see :mod:`cutfiles.lattice`); {} when none fits.
+    def place_classes(
+        self, footprints: Sequence[shapely.Polygon], groups: Sequence[tuple["Congruence", Sequence[int]]]
+    ) -> dict[int, Placement]:
+        """Place classes of congruent footprints as lattices of units (see :mod:`cutfiles.lattice`).
 
-        Units go on the first sheets with room for them (positions clear of
-        everything placed, checked exactly), then on new sheets, columns from
-        the left. ``members`` are the class's indices in placing order;
-        ``congruence`` (a :class:`cutfiles.lattice.Congruence`) maps its
-        representative onto each of them.
+        Sheet by sheet (those already used first, then new ones), the lattice of
+        any class, at any anchor in any free component, that puts the most part
+        area on the sheet clear of everything there (checked exactly) is placed,
+        and again, until no unit of any class fits; then the next sheet. So the
+        strips a lattice leaves (row ends, the last rows) take units of other
+        orientations or other classes. ``groups`` pairs each class (a
+        :class:`cutfiles.lattice.Congruence`, mapping its representative onto
+        its members) with its indices in placing order. Members of a class
+        that no lattice fits are left out of the result (placed one by one).
         """
-        from cutfiles.lattice import lattice_positions, lattice_shifts, unit_lattices
+        from cutfiles.lattice import unit_lattices
 
-        rep = footprints[int(congruence.members[0])]
-        grown = shapely.Polygon(rep.exterior).buffer(
-            self.spacing / 2 + congruence.deviation, join_style="mitre", mitre_limit=MITRE_LIMIT
-        )
-        outline = ring(np.asarray(grown.exterior.coords))
-        lattices = unit_lattices(convex_pieces(shapely.Polygon(outline)), self.usable)
-        if not lattices or lattices[0].per_sheet == 0:
-            return {}
-        probe = self.candidates(rep)[0]
-        where = {int(m): k for k, m in enumerate(congruence.members)}
-        todo = [int(m) for m in members]
+        plans = []
+        for congruence, members in groups:
+            rep = footprints[int(congruence.members[0])]
+            grown = shapely.Polygon(rep.exterior).buffer(
+                self.spacing / 2 + congruence.deviation, join_style="mitre", mitre_limit=MITRE_LIMIT
+            )
+            outline = ring(np.asarray(grown.exterior.coords))
+            lattices = unit_lattices(convex_pieces(shapely.Polygon(outline)), self.usable)
+            if lattices and lattices[0].per_sheet > 0:
+                where = {int(m): k for k, m in enumerate(congruence.members)}
+                plans.append(_ClassPlan(congruence, outline, lattices, where, [int(m) for m in members],
+                                        float(rep.area)))
         out: dict[int, Placement] = {}
         sheet_index = 0
-        while todo:
+        while any(plan.todo for plan in plans):
             if sheet_index == len(self.sheets):
                 self.sheets.append(self._empty_sheet())
-            state = self.sheets[sheet_index]
-            room = float(np.sum(state.free_area))
-            lattice, positions = lattices[0], lattices[0].positions
-            if state.pieces and not self._may_hold(state, probe):
-                sheet_index += 1
-                continue
-            if state.pieces:  # the lattice and shift that leave the most parts clear of what is there
-                # most parts first, then the least reach to the right (the free strip left widest)
-                best = (0, -np.inf, lattice, positions[:0])
-                for lat in lattices[:_PARTIAL_LATTICES] if room > 0 else ():
-                    for shift in lattice_shifts(lat):
-                        moved = lattice_positions(lat, self.usable + np.r_[shift, 0.0, 0.0])
-                        moved = moved[self._clear(state, lat.unit, moved)]
-                        count = min(len(moved) * len(lat.unit.angles), len(todo))
-                        if not count:
-                            continue
-                        reach = -(moved[(count - 1) // len(lat.unit.angles), 0] + lat.unit.bounds[2])
-                        if (count, reach) > best[:2]:
-                            best = (count, reach, lat, moved)
-                _, _, lattice, positions = best
-            unit = lattice.unit
-            used_pieces, used_outlines = [], []
-            for p in positions:
-                if not todo:
-                    break
-                for copy in range(len(unit.angles)):
-                    if not todo:
-                        break
-                    m = todo.pop(0)
-                    k = where[m]
-                    turn = float(unit.angles[copy])  # the representative at R(turn) rep + offset
-                    offset = unit.offsets[copy] + p
-                    angle = (turn - float(congruence.angles[k])) % 360.0
-                    out[m] = Placement(m, sheet_index, angle,
-                                       tuple(float(v) for v in offset - rotation(angle) @ congruence.offsets[k]))
-                    used_outlines.append(outline @ rotation(turn).T + offset)
-                    used_pieces += [q + p for q, c in zip(unit.pieces, unit.copy_of_piece) if c == copy]
-            if used_outlines:
-                for q in used_pieces:
-                    state.pieces.append(convex_edges(q))
-                    state.piece_bounds.append(np.concatenate([q.min(axis=0), q.max(axis=0)]))
-                state.cut(shapely.union_all(shapely.polygons(used_outlines), grid_size=SNAP_GRID))
+            state, plans, placed = self._fill_sheet(sheet_index, self.sheets[sheet_index], plans)
+            self.sheets[sheet_index] = state
+            out.update(placed)
+            if not state.pieces:  # pragma: no cover - every plan's lattice holds a unit on an empty sheet
+                self.sheets.pop()
+                break
             sheet_index += 1
+        return out
+
+    def _fill_sheet(self, sheet_index: int, state: _SheetState, plans: list["_ClassPlan"]):
+        """Fill one sheet with lattices: each of the ``_LOOKAHEAD`` best first placements, completed greedily.
+
+        Returns:
+            ``(sheet state, plans, placements)`` of the completion that put the most part area on the sheet.
+        """
+        best = None
+        for first in self._best_lattices(state, plans, _LOOKAHEAD) or [None]:
+            trial_state, trial_plans = state.copy(), [plan.copy() for plan in plans]
+            placed: dict[int, Placement] = {}
+            move = None if first is None else (trial_plans[plans.index(first[0])], *first[1:])
+            while move is not None:
+                placed.update(self._put_units(sheet_index, trial_state, *move))
+                move = (self._best_lattices(trial_state, trial_plans, 1) or [None])[0]
+            area = sum(plan.area * (len(plan.todo) - len(t.todo)) for plan, t in zip(plans, trial_plans))
+            if best is None or area > best[0] + 1e-9:
+                best = (area, trial_state, trial_plans, placed)
+        return best[1:]
+
+    def _best_lattices(self, state: _SheetState, plans: Sequence["_ClassPlan"], count: int):
+        """Up to ``count`` moves ``(plan, unit, positions (N, 2))`` placing the most part area on the sheet, best first.
+
+        One move per (class, lattice, anchor): the best of its shifts; moves
+        with the same positions are one. An empty sheet takes each lattice as
+        computed for the usable box. On a used one each free component's box is
+        tried with each lattice flush with its corners and shifted within a
+        cell, and the boxes at the corners of its outline
+        (:func:`cutfiles.lattice.corner_boxes`). Components are taken by the
+        parts their area could hold, largest first, until that bound falls
+        below the moves found; positions whose unit has a vertex outside the
+        free space are dropped (cheap), the rest checked exactly
+        (:meth:`_clear`). Ties go to the placement reaching least far right.
+        """
+        from cutfiles.lattice import anchored_positions
+
+        live = [plan for plan in plans if plan.todo]
+        if not live:
+            return []
+        best: dict[tuple, tuple] = {}  # key -> (score, reach, plan, unit, positions)
+        seen: set[tuple] = set()
+
+        def floor_score() -> float:
+            if len(best) < count:
+                return -np.inf
+            return sorted((b[0] for b in best.values()), reverse=True)[count - 1]
+
+        def offer(p: int, key: tuple, lat, pos: NDArray, exact: bool) -> None:
+            plan, unit = live[p], lat.unit
+            if not len(pos) or min(len(pos) * len(unit.angles), len(plan.todo)) * plan.area < floor_score():
+                return
+            if not exact:
+                pos = pos[self._clear(state, unit, pos)]
+            pos = pos[: -(-len(plan.todo) // len(unit.angles))]
+            placed = min(len(pos) * len(unit.angles), len(plan.todo))
+            if not placed:
+                return
+            ident = (p, id(lat), len(pos), *np.round(pos[0], 6))
+            if ident in seen:
+                return
+            seen.add(ident)
+            score = (placed * plan.area, -float(pos[:, 0].max() + unit.bounds[2]))
+            if key not in best or score > best[key][:2]:
+                best[key] = (*score, plan, unit, pos)
+
+        if not state.pieces:
+            moves = sorted(((min(lat.per_sheet, len(plan.todo)) * plan.area, p, lat)
+                            for p, plan in enumerate(live) for lat in plan.lattices), key=lambda t: -t[0])
+            for bound, p, lat in moves:
+                if bound < floor_score():
+                    break
+                offer(p, (p, id(lat)), lat, lat.positions, True)
+        else:
+            usable = np.asarray(self.usable)
+            boxes = np.column_stack([np.maximum(state.free_bounds[:, :2], usable[:2]),
+                                     np.minimum(state.free_bounds[:, 2:], usable[2:])])
+            free, corners = state.free_shape(), state.corner_boxes()
+            groups = []  # (bound on the score, plan, lattice, free component)
+            for p, plan in enumerate(live):
+                for lat in plan.lattices[:_PARTIAL_LATTICES]:
+                    unit = lat.unit
+                    size = unit.bounds[2:] - unit.bounds[:2]
+                    room = ((boxes[:, 2:] - boxes[:, :2] >= size - _TOL).all(axis=1)
+                            & (state.free_area >= unit.area * (1 - 1e-9)))
+                    per_part = unit.area / len(unit.angles)
+                    for k in np.flatnonzero(room):
+                        parts = min(len(plan.todo), int(state.free_area[k] / per_part + 1e-9))
+                        groups.append((parts * plan.area, p, lat, int(k)))
+            groups.sort(key=lambda g: -g[0])
+            for bound, p, lat, k in groups:
+                if bound < floor_score():
+                    break
+                unit = lat.unit
+                size = unit.bounds[2:] - unit.bounds[:2]
+                sets = [((id(lat), k), pos) for pos in anchored_positions(lat, boxes[k])]
+                for c, (sub, corner) in enumerate(corners[k]):
+                    if (sub[2:] - sub[:2] >= size - _TOL).all():
+                        sets += [((id(lat), k, c), pos) for pos in anchored_positions(lat, sub, (corner,), None)]
+                sets = [(key, _inside_free(free, unit.vertices, pos)) for key, pos in sets]
+                for key, pos in sorted(sets, key=lambda t: -len(t[1])):
+                    offer(p, (p, *key), lat, pos, False)
+        ranked = sorted(best.values(), key=lambda b: b[:2], reverse=True)
+        return [b[2:] for b in ranked[:count]]
+
+    def _put_units(self, sheet_index: int, state: _SheetState, plan: "_ClassPlan", unit, positions: NDArray
+                   ) -> dict[int, Placement]:
+        """Place a class's members, in order, as the copies of ``unit`` at ``positions``; cut them from the sheet."""
+        out: dict[int, Placement] = {}
+        used_pieces, used_outlines = [], []
+        congruence = plan.congruence
+        for p in positions:
+            for copy in range(len(unit.angles)):
+                if not plan.todo:
+                    break
+                m = plan.todo.pop(0)
+                k = plan.where[m]
+                turn = float(unit.angles[copy])  # the representative at R(turn) rep + offset
+                offset = unit.offsets[copy] + p
+                angle = (turn - float(congruence.angles[k])) % 360.0
+                out[m] = Placement(m, sheet_index, angle,
+                                   tuple(float(v) for v in offset - rotation(angle) @ congruence.offsets[k]))
+                used_outlines.append(plan.outline @ rotation(turn).T + offset)
+                used_pieces += [q + p for q, c in zip(unit.pieces, unit.copy_of_piece) if c == copy]
+        for q in used_pieces:
+            state.pieces.append(convex_edges(q))
+            state.piece_bounds.append(np.concatenate([q.min(axis=0), q.max(axis=0)]))
+        state.cut(shapely.union_all(shapely.polygons(used_outlines), grid_size=SNAP_GRID))
         return out
 
     def _may_hold(self, state: _SheetState, cand: _Candidate) -> bool:
@@ -515,6 +660,15 @@ class Nester:
         a_idx, b_idx = np.repeat(np.arange(len(near)), m), np.tile(np.arange(m), len(near))
         verts = no_fit_vertices((sa[a_idx], ea[a_idx], aa[a_idx]), (sb[b_idx], eb[b_idx], ab[b_idx]))
         return bool(inside_convex(np.asarray(origin, dtype=np.float64), verts, _TOL).any())
+
+
+def _inside_free(free: shapely.Geometry, vertices: NDArray, positions: NDArray) -> NDArray:
+    """The positions (N, 2) at which every vertex (V, 2) of a unit lies in ``free`` (vertex by vertex)."""
+    for v in vertices:
+        if not len(positions):
+            break
+        positions = positions[shapely.contains_xy(free, positions[:, 0] + v[0], positions[:, 1] + v[1])]
+    return positions
 
 
 def _area(coords: NDArray) -> float:
@@ -741,9 +895,10 @@ def nest(
         if i in placements:
             continue
         if i in class_of:  # every lattice class, largest total area first, when the first member's turn comes
-            for c in sorted(set(class_of.values()), key=lambda c: -sum(footprints[int(m)].area for m in classes[c].members)):
-                members = [j for j in order if class_of.get(j) == c]
-                placements.update(nester.place_class(footprints, classes[c], members))
+            lattice_classes = sorted(set(class_of.values()),
+                                     key=lambda c: -sum(footprints[int(m)].area for m in classes[c].members))
+            groups = [(classes[c], [j for j in order if class_of.get(j) == c]) for c in lattice_classes]
+            placements.update(nester.place_classes(footprints, groups))
             class_of = {}
             if i in placements:
                 continue
