@@ -215,21 +215,26 @@ def _share(t: NDArray) -> NDArray:
     return lo + (hi - lo) * 0.5 * (1.0 + np.sin(t))
 
 
-def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float) -> tuple[NDArray, NDArray]:
+def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int = 15):
     """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z)`` (K, n) -> residuals (K, m),
-    Jacobians (K, m, n). Returns the trials (K, n) and their largest residuals (K,). Each trial keeps
-    its own damping; a trial stops moving once its residuals are all within ``tol``."""
+    Jacobians (K, m, n). Yields the trials (K, n) and their largest residuals (K,) every ``every``
+    iterations and at the end (the caller may stop early). Each trial keeps its own damping; a
+    trial stops moving once its residuals are all within ``tol``."""
     r, J = fun_jac(z)
     cost = np.einsum("km,km->k", r, r)
     lam = np.full(len(z), 1e-3)
     n = z.shape[1]
     eye = np.eye(n)
-    for _ in range(iterations):
+    for it in range(iterations):
         live = (np.abs(r).max(axis=1) > tol) & (lam < 1e12)
         if not live.any():
             break
-        JtJ = np.einsum("kmi,kmj->kij", J[live], J[live])
-        grad = np.einsum("kmi,km->ki", J[live], r[live])
+        if it and it % every == 0:
+            yield z, np.abs(r).max(axis=1, initial=0.0)
+        Jl = J[live]
+        Jt = Jl.transpose(0, 2, 1)
+        JtJ = Jt @ Jl
+        grad = (Jt @ r[live][..., None])[..., 0]
         diag = np.einsum("kii->ki", JtJ)
         A = JtJ + lam[live, None, None] * (diag[:, :, None] * eye + 1e-9 * eye)
         step = -np.linalg.solve(A, grad[..., None])[..., 0]
@@ -242,7 +247,7 @@ def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float) -> tuple[ND
         z[ok], r[ok], J[ok], cost[ok] = trial[better], r_new[better], J_new[better], cost_new[better]
         lam[ok] = np.maximum(lam[ok] / 3.0, 1e-12)
         lam[idx[~better]] *= 4.0
-    return z, np.abs(r).max(axis=1, initial=0.0)
+    yield z, np.abs(r).max(axis=1, initial=0.0)
 
 
 def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
@@ -320,46 +325,66 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
         dirs /= np.maximum(np.linalg.norm(dirs, axis=2, keepdims=True), 1e-300)
         return (radius[None, :, None] * dirs / scale).reshape(count, -1)
 
-    best = None
-    batches = [(False, starts(4, 0.05))]
-    if n_end:
-        z = starts(max(restarts, 1), 0.6)
-        g0 = rng.uniform(-np.pi, np.pi, (len(z), n_end))
-        t0 = rng.uniform(-np.pi / 2, np.pi / 2, (len(z), n_end))
+    def bent_starts(count: int) -> NDArray:
+        z = starts(count, 0.6)
+        g0 = rng.uniform(-np.pi, np.pi, (count, n_end))
+        t0 = rng.uniform(-np.pi / 2, np.pi / 2, (count, n_end))
         g0[0], t0[0] = 1e-3, np.arcsin(2 * (BEND_AT[1] - 0.05 - BEND_AT[0]) / (BEND_AT[1] - BEND_AT[0]) - 1)
-        batches.append((True, np.concatenate([z, g0, t0], axis=1)))
-    for bend, z0 in batches:
-        if len(pairs) and z0.shape[1]:
-            z, err = _batched_lm(lambda z_, b=bend: fun_jac(z_, b), z0.copy(), iterations=iterations, tol=1e-13)
+        return np.concatenate([z, g0, t0], axis=1)
+
+    best = None
+    seen: set = set()
+
+    def consider(k: int, z: NDArray, err: NDArray, bend: bool) -> bool:
+        """Check trial k (points in front, crossings); keep it if best; True when it is behind, exact, apart."""
+        nonlocal best
+        zk = z[k]
+        q = X + scale * zk[: 3 * n_in].reshape(-1, 3)
+        if bend:
+            g, t = zk[3 * n_in: 3 * n_in + n_end], zk[3 * n_in + n_end:]
+            leaf, share = _leaf_frames(A0, run, g[None], t[None])[0][0] + X, _share(t)
+            g = np.mod(g + np.pi, 2 * np.pi) - np.pi
+            g = np.where(np.abs(g) > 1e-12, g, 0.0)
         else:
-            z, err = z0, np.zeros(len(z0))
-        err = np.maximum(err, apart)
-        g_all = z[:, 3 * n_in: 3 * n_in + n_end] if bend else np.zeros((len(z), n_end))
-        g_all = np.mod(g_all + np.pi, 2 * np.pi) - np.pi
-        # candidates: the exact ones by their bends (smallest first), then the closest few
-        exact = np.flatnonzero(err <= EXACT)
-        order = list(exact[np.argsort(np.abs(g_all[exact]).sum(axis=1))][:16])
-        order += [k for k in np.argsort(err)[:4] if err[k] > EXACT]
-        for k in order:
-            q = X + scale * z[k, : 3 * n_in].reshape(-1, 3)
-            if bend:
-                leaf = _leaf_frames(A0, run, z[k, 3 * n_in: 3 * n_in + n_end][None], z[k, 3 * n_in + n_end:][None])[0][0] + X
-                share = _share(z[k, 3 * n_in + n_end:])
-            else:
-                leaf, share = A0 + X, np.zeros(n_end)
-            g = np.where(np.abs(g_all[k]) > 1e-12, g_all[k], 0.0)
-            pts, pos = np.concatenate([inner, leaves]), np.concatenate([q, leaf])
-            through, crossing = _local_crossings(faces, role, X, inner, q, leaves, leaf, ends, ends_k,
-                                                 share if bend else None, star)
-            n_front = int(front(pts, pos)) + through
-            e = float(err[k])
-            # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
-            # then the fewest tuck crossings
-            key = (n_front, e > EXACT, crossing, e if e > EXACT else float(np.abs(g).sum()))
-            if best is None or key < best[0]:
-                best = (key, MoleculeFold(pts, pos, ends_k, g, share if bend else np.zeros(n_end), e, n_front))
-            if e <= EXACT and n_front == 0 and crossing == 0:
-                return best[1]
+            leaf, share, g = A0 + X, np.zeros(n_end), np.zeros(n_end)
+        pts, pos = np.concatenate([inner, leaves]), np.concatenate([q, leaf])
+        through, crossing = _local_crossings(faces, role, X, inner, q, leaves, leaf, ends, ends_k,
+                                             share if bend else None, star)
+        n_front = int(front(pts, pos)) + through
+        e = float(err[k])
+        # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
+        # then the fewest tuck crossings, then the smallest bends
+        key = (n_front, e > EXACT, crossing, e if e > EXACT else float(np.abs(g).sum()))
+        if best is None or key < best[0]:
+            best = (key, MoleculeFold(pts, pos, ends_k, g, share, e, n_front))
+        return e <= EXACT and n_front == 0 and crossing == 0
+
+    # unbent (four nudged starts), then bent, then bent again from four times as many starts for longer
+    plan = [(False, starts(4, 0.05), iterations)]
+    if n_end:
+        plan += [(True, bent_starts(max(restarts, 1)), iterations),
+                 (True, bent_starts(4 * max(restarts, 1)), 3 * iterations)]
+    for run_no, (bend, z0, its) in enumerate(plan):
+        if run_no == 2 and best is not None and best[0][:2] == (0, False):
+            break  # exact and behind already: more starts only for fewer tuck crossings
+        if not (len(pairs) and z0.shape[1]):
+            steps = iter([(z0, np.zeros(len(z0)))])
+        else:
+            steps = _batched_lm(lambda z_, b=bend: fun_jac(z_, b), z0.copy(), iterations=its, tol=1e-13)
+        z = err = None
+        for z, err in steps:
+            err = np.maximum(err, apart)
+            # the exact trials not yet checked, smallest bends first
+            g_sum = np.abs(np.mod(z[:, 3 * n_in: 3 * n_in + n_end] + np.pi, 2 * np.pi) - np.pi).sum(axis=1) \
+                if bend else np.zeros(len(z))
+            fresh = [k for k in np.flatnonzero(err <= EXACT) if (run_no, k) not in seen]
+            for k in sorted(fresh, key=lambda k: g_sum[k])[:16]:
+                seen.add((run_no, k))
+                if consider(k, z, err, bend):
+                    return best[1]
+        for k in np.argsort(err)[:4]:
+            if err[k] > EXACT:
+                consider(k, z, err, bend)
     return best[1]
 
 
@@ -482,8 +507,10 @@ def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 4
             return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
 
         def front(points, p, v=v, X=X):
-            return sum(_in_front_of_star(surface, normals, vnorm, v, q - X, faces_at[v], tol)
-                       for q in p if np.linalg.norm(q - X) > tol and faces_at[v])
+            u = p - X
+            u = u[np.linalg.norm(u, axis=1) > tol]
+            return int(_in_front_of_star(surface, normals, vnorm, v, u, faces_at[v], tol).sum()) \
+                if len(u) and faces_at[v] else 0
 
         star = x[_fan([surface.faces[f] for f in faces_at[v]])[0]].reshape(-1, 3, 3)
         mf = fold_molecule(faces, role, flat, X, ends, ends_of, scale, start_dir, front, restarts=restarts, seed=v,
@@ -763,37 +790,37 @@ def _segment_hits_pairs(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> N
 
 
 def _in_front_of_star(surface: Surface, normals: NDArray, vnorm: NDArray, v: int, u: NDArray, faces_at: list,
-                      tol: float) -> bool:
-    """Whether direction ``u`` (3,) from vertex v points in front of v's star of faces.
+                      tol: float) -> NDArray:
+    """Which directions ``u`` (K, 3) from vertex v point in front of v's star of faces (K,) bool.
 
     The star is seen along the vertex normal: u is in front when it is ahead (beyond ``tol``)
     of the plane of every face whose wedge at v holds u's direction about the normal (of
     every face at v when u is along the normal); outside every wedge (past the paper's
     boundary) it is not.
     """
+    u = np.atleast_2d(np.asarray(u, dtype=float))
     n = vnorm[v]
     a = np.cross(n, [1.0, 0.0, 0.0])
     if np.linalg.norm(a) < 0.5:
         a = np.cross(n, [0.0, 1.0, 0.0])
     a /= np.linalg.norm(a)
     b = np.cross(n, a)
-    ang = lambda d: float(np.arctan2(d @ b, d @ a))
     x = surface.vertices
-    lateral = u - (u @ n) * n
-    ahead = [float(normals[f] @ u) for f in faces_at]
-    if np.linalg.norm(lateral) <= 1e-6 * np.linalg.norm(u):
-        return min(ahead) > tol
-    au = ang(lateral)
-    holding = []
-    for f, val in zip(faces_at, ahead):
+    ahead = u @ normals[faces_at].T  # (K, F)
+    lateral = u - (u @ n)[:, None] * n
+    along = np.linalg.norm(lateral, axis=1) <= 1e-6 * np.linalg.norm(u, axis=1)
+    au = np.arctan2(lateral @ b, lateral @ a)
+    nxt, prv = [], []
+    for f in faces_at:
         face = surface.faces[f]
         k = face.index(v)
-        nxt, prv = x[face[(k + 1) % len(face)]] - x[v], x[face[k - 1]] - x[v]
-        lo, hi = ang(nxt), ang(prv)
-        span = (hi - lo) % (2 * np.pi)
-        if (au - lo) % (2 * np.pi) <= span:
-            holding.append(val)
-    return bool(holding) and min(holding) > tol
+        nxt.append(face[(k + 1) % len(face)]), prv.append(face[k - 1])
+    d_n, d_p = x[nxt] - x[v], x[prv] - x[v]
+    lo, hi = np.arctan2(d_n @ b, d_n @ a), np.arctan2(d_p @ b, d_p @ a)
+    span = (hi - lo) % (2 * np.pi)
+    holding = (au[:, None] - lo[None, :]) % (2 * np.pi) <= span[None, :]
+    held_min = np.where(holding, ahead, np.inf).min(axis=1)
+    return np.where(along, ahead.min(axis=1) > tol, holding.any(axis=1) & (held_min > tol))
 
 
 def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray, **_ignored) -> dict:
@@ -833,12 +860,13 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
             faces_of[v].append(f)
     vnorm = vertex_normals(surface, normals)
     front = 0
-    for p in np.flatnonzero(sheet.vertex_role != "corner"):
-        v = int(sheet.vertex_anchor[p])
-        u = pos[p] - x[v]
-        if np.linalg.norm(u) <= 1e-9 * scale or not faces_of[v]:
-            continue
-        front += _in_front_of_star(surface, normals, vnorm, v, u, faces_of[v], 1e-9 * scale)
+    tuck_pts = np.flatnonzero(sheet.vertex_role != "corner")
+    anchor = sheet.vertex_anchor[tuck_pts]
+    for v in np.unique(anchor):
+        u = pos[tuck_pts[anchor == v]] - x[v]
+        u = u[np.linalg.norm(u, axis=1) > 1e-9 * scale]
+        if len(u) and faces_of[v]:
+            front += int(_in_front_of_star(surface, normals, vnorm, int(v), u, faces_of[v], 1e-9 * scale).sum())
     return {"penetrating_segments": int(crossing), "surface_edges_through_tucks": int(through),
             "tuck_crossings": int(tuck_cross), "tuck_points_in_front": int(front), "penetration_checked": True}
 
