@@ -462,6 +462,8 @@ def unit_lattices(pieces: Sequence[NDArray], usable: NDArray) -> list[Lattice]:
             v1, v2 = vectors
             height = unit.bounds[3] - unit.bounds[1]
             for mode, w in (("lattice", v2), ("rows", np.array([0.0, max(height, rings[..., 1].max())]))):
+                if mode == "rows" and abs(v2[0]) <= _TOL and abs(v2[1] - w[1]) <= _TOL:
+                    continue  # the lattice is these rows already
                 if mode == "rows" and not lattice_is_clear(rings, v1, w):  # pragma: no cover - full height
                     continue
                 pos = _positions(unit, v1, w, usable, mode)

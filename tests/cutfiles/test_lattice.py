@@ -9,7 +9,9 @@ import shapely
 from cutfiles.geometry import convex_pieces, ring, rotation
 from cutfiles.lattice import (
     CONGRUENCE_TOL,
+    anchored_positions,
     congruence_classes,
+    corner_boxes,
     first_contact_x,
     fit_rotation,
     nfp_rings,
@@ -36,6 +38,10 @@ def _independent_check(polys, placements, sheet, spacing, margin):
         assert area_outside(placed, usable) < 1e-9 * poly.area
         by_sheet.setdefault(pl.sheet, []).append(placed)
     for placed in by_sheet.values():
+        near_a, near_b = shapely.STRtree(placed).query(placed, predicate="dwithin", distance=spacing)
+        pairs = near_a < near_b
+        gaps = shapely.distance(np.array(placed)[near_a[pairs]], np.array(placed)[near_b[pairs]])
+        assert (gaps >= spacing - 1e-6).all(), gaps.min()  # every pair closer than the spacing was found
         grown = [p.buffer(spacing / 2 * (1 - 1e-6), join_style="round") for p in placed]
         tree = shapely.STRtree(grown)
         a, b = tree.query(grown, predicate="intersects")
@@ -154,3 +160,64 @@ def test_non_convex_congruent_parts_stay_apart_and_pack_no_worse(seed):
     one, _ = nest(polys, (400, 300), spacing=2, margin=4, lattice=False)
     _independent_check(polys, lat, (400, 300), 2, 4)
     assert sum(p.sheet == 0 for p in lat) >= sum(p.sheet == 0 for p in one)
+
+
+def test_corner_boxes_of_an_l_shaped_region_by_hand():
+    # an L: 100 x 50 with a 40 x 30 arm on top at the left; the inner corner (40, 50) opens three quadrants
+    region = shapely.union(shapely.box(0, 0, 100, 50), shapely.box(0, 50, 40, 80))
+    boxes = {(tuple(np.round(b, 9)), c) for b, c in corner_boxes(region, np.array(region.bounds))}
+    assert ((40.0, 0.0, 100.0, 50.0), 2) in boxes  # right of the arm: the vertex is its upper left corner
+    assert ((0.0, 50.0, 40.0, 80.0), 1) in boxes  # the arm: the vertex is its lower right corner
+    assert ((0.0, 0.0, 40.0, 50.0), 3) in boxes
+    assert ((0.0, 0.0, 100.0, 80.0), 0) in boxes  # the outer corner at the origin: the whole box
+    assert len(boxes) == 5 + 3  # five convex corners open one quadrant each, the inner corner three
+    for (x0, y0, x1, y1), c in boxes:  # the anchor corner is a vertex of the region
+        corner = ((x0, y0), (x1, y0), (x0, y1), (x1, y1))[c]
+        assert shapely.distance(region.exterior, shapely.Point(corner)) < 1e-9
+    saw = shapely.Polygon([(0, 0), (100, 0)] + [(100 - 5 * k, 20 + 10 * (k % 2)) for k in range(21)])
+    assert corner_boxes(saw, np.array(saw.bounds)) == []  # a saw-tooth edge: only the region's own box
+
+
+def test_anchored_positions_lie_in_the_box_flush_with_its_corners():
+    grown = ring(np.asarray(shapely.Polygon(_parallelogram()).buffer(1.5, join_style="mitre").exterior.coords))
+    box = np.array([10.0, 20.0, 250.0, 170.0])
+    lat = unit_lattices(convex_pieces(shapely.Polygon(grown)), box)[0]
+    sets = anchored_positions(lat, box)
+    b = lat.unit.bounds
+    for pos in sets:
+        assert len(pos) <= len(sets[0])  # a shift within a cell keeps the count or drops it: never more
+        assert (pos + b[:2] >= box[:2] - 1e-9).all() and (pos + b[2:] <= box[2:] + 1e-9).all()
+    ends = [(pos + b[:2]).min(axis=0).tolist() + (pos + b[2:]).max(axis=0).tolist() for pos in sets[:4]]
+    assert ends[0][:2] == pytest.approx(box[:2]) and ends[3][2:] == pytest.approx(box[2:])  # lower left, upper right
+    assert ends[1][2] == pytest.approx(box[2]) and ends[2][3] == pytest.approx(box[3])
+    assert len(anchored_positions(lat, box, (1,), None)) == 1
+
+
+def test_row_ends_take_the_same_parts_turned():
+    # 36.2 x 20.7 mm parallelograms at 65 deg, 3 mm apart: the best lattice holds 252 on a sheet (rows of 14),
+    # leaving a 30 mm strip at the row ends; a column of the part turned a quarter fills it
+    t = np.radians(65.0)
+    par = np.array([[0.0, 0.0], [36.2, 0.0], [36.2 + 20.73 * np.cos(t), 20.73 * np.sin(t)],
+                    [20.73 * np.cos(t), 20.73 * np.sin(t)]])
+    grown = ring(np.asarray(shapely.Polygon(par).buffer(1.5, join_style="mitre").exterior.coords))
+    single = unit_lattices(convex_pieces(shapely.Polygon(grown)), np.array([3.5, 3.5, 596.5, 396.5]))[0].per_sheet
+    polys = [shapely.Polygon(par @ rotation(7.0 * k).T + (k, -2.0 * k)) for k in range(300)]
+    placements, count = nest(polys, (600, 400), spacing=3, margin=5)
+    by_sheet = _independent_check(polys, placements, (600, 400), 3, 5)
+    assert count == 2 and single == 252
+    assert len(by_sheet[0]) >= single + 8, len(by_sheet[0])  # 260: 8 turned in the strip
+
+
+def test_classes_share_sheets_and_fill_each_others_strips():
+    # a parallelogram, its mirror image (another class: a ply's face matters) and a triangle class:
+    # a class's last sheet is filled by the others, so no more sheets than their areas need at this density
+    base = _parallelogram(36.0, 21.0)
+    mirror = ring(base * (-1.0, 1.0))
+    polys = [shapely.Polygon(shape @ rotation(11.0 * k).T + (k, k))
+             for shape, n in ((base, 150), (mirror, 150), (TRIANGLE * 0.5, 80)) for k in range(n)]
+    lat, n_lat = nest(polys, (400, 300), spacing=2, margin=4)
+    one, n_one = nest(polys, (400, 300), spacing=2, margin=4, lattice=False)
+    _independent_check(polys, lat, (400, 300), 2, 4)
+    assert n_lat <= n_one
+    sheets = [{k for k, p in enumerate(lat) if p.sheet == s} for s in range(n_lat)]
+    assert any(len({k // 150 for k in s}) > 1 for s in sheets)  # some sheet holds two classes
