@@ -14,11 +14,12 @@ Miura-ori's 1,000 plies are a handful of shapes) are packed as lattices
 when the first member's turn comes. Sheet by sheet, the lattice of any class
 (the part, or the part and its half-turned copy, as units), anchored at any
 corner of a free region, that puts the most part area on the sheet clear of
-what is there (checked exactly) is placed, and again, until no unit fits:
+what is there (checked exactly; a part of a class that packs less densely
+alone counts more) is placed, and again, until no unit fits:
 so the strip a lattice leaves at its row ends or its last row takes a lattice
 of another orientation or another class. The first lattice on a sheet is
 chosen by look-ahead: each of the ``_LOOKAHEAD`` best is completed so, and
-the completion with the most part area wins. The rest are placed one by one
+the completion with the most (weighted) part area wins. The rest are placed one by one
 as below, into what the lattices leave.
 
 Exactness. For a footprint ``B`` at one rotation, the positions ``t`` of its
@@ -84,6 +85,7 @@ _TOL = 1e-7  # mm
 _QUAD_SEGS = 4
 _CHORD = float(np.cos(np.pi / (4 * _QUAD_SEGS)))  # GEOS arcs are chords: radius x this at their middles
 _PARTIAL_LATTICES = 4  # lattices tried (with shifts) on a sheet that is partly used
+_HARD_WEIGHT = 2.0  # a class's parts score (1 / density of its best lattice) ** this, times their area
 _LOOKAHEAD = 8  # first lattices on a sheet whose greedy completions are compared
 _FREE_SLACK = 1e-6  # mm: a unit touching placed parts has its vertices on the free space's boundary
 _MANY = 16  # trials with more NFPs than this take one union instead of successive differences
@@ -212,7 +214,10 @@ class _ClassPlan:
     """A congruence class packed as lattices: grown outline (n, 2), lattices best first, members left to place.
 
     ``where`` maps a member's index to its row in the congruence's arrays;
-    ``area`` is one member's area (mm^2), what a placed member scores.
+    ``score`` is what a placed member scores: its area (mm^2) times
+    ``(1 / density) ** _HARD_WEIGHT``, the density being the part of a sheet
+    its best lattice covers with grown footprints (a class that packs worse
+    alone counts more, so it takes the strips of early sheets).
     """
 
     congruence: object
@@ -220,10 +225,10 @@ class _ClassPlan:
     lattices: list
     where: dict[int, int]
     todo: list[int]
-    area: float
+    score: float
 
     def copy(self) -> "_ClassPlan":
-        return _ClassPlan(self.congruence, self.outline, self.lattices, self.where, list(self.todo), self.area)
+        return _ClassPlan(self.congruence, self.outline, self.lattices, self.where, list(self.todo), self.score)
 
 
 class Nester:
@@ -387,8 +392,10 @@ class Nester:
             lattices = unit_lattices(convex_pieces(shapely.Polygon(outline)), self.usable)
             if lattices and lattices[0].per_sheet > 0:
                 where = {int(m): k for k, m in enumerate(congruence.members)}
+                usable = (self.usable[2] - self.usable[0]) * (self.usable[3] - self.usable[1])
+                density = lattices[0].per_sheet * float(grown.area) / usable
                 plans.append(_ClassPlan(congruence, outline, lattices, where, [int(m) for m in members],
-                                        float(rep.area)))
+                                        float(rep.area) / density**_HARD_WEIGHT))
         out: dict[int, Placement] = {}
         sheet_index = 0
         while any(plan.todo for plan in plans):
@@ -407,7 +414,7 @@ class Nester:
         """Fill one sheet with lattices: each of the ``_LOOKAHEAD`` best first placements, completed greedily.
 
         Returns:
-            ``(sheet state, plans, placements)`` of the completion that put the most part area on the sheet.
+            ``(sheet state, plans, placements)`` of the completion that scored most (:class:`_ClassPlan`).
         """
         best = None
         for first in self._best_lattices(state, plans, _LOOKAHEAD) or [None]:
@@ -417,13 +424,13 @@ class Nester:
             while move is not None:
                 placed.update(self._put_units(sheet_index, trial_state, *move))
                 move = (self._best_lattices(trial_state, trial_plans, 1) or [None])[0]
-            area = sum(plan.area * (len(plan.todo) - len(t.todo)) for plan, t in zip(plans, trial_plans))
+            area = sum(plan.score * (len(plan.todo) - len(t.todo)) for plan, t in zip(plans, trial_plans))
             if best is None or area > best[0] + 1e-9:
                 best = (area, trial_state, trial_plans, placed)
         return best[1:]
 
     def _best_lattices(self, state: _SheetState, plans: Sequence["_ClassPlan"], count: int):
-        """Up to ``count`` moves ``(plan, unit, positions (N, 2))`` placing the most part area on the sheet, best first.
+        """Up to ``count`` moves ``(plan, unit, positions (N, 2))`` scoring most (:class:`_ClassPlan`), best first.
 
         One move per (class, lattice, anchor): the best of its shifts; moves
         with the same positions are one. An empty sheet takes each lattice as
@@ -451,7 +458,7 @@ class Nester:
 
         def offer(p: int, key: tuple, lat, pos: NDArray, exact: bool) -> None:
             plan, unit = live[p], lat.unit
-            if not len(pos) or min(len(pos) * len(unit.angles), len(plan.todo)) * plan.area < floor_score():
+            if not len(pos) or min(len(pos) * len(unit.angles), len(plan.todo)) * plan.score < floor_score():
                 return
             if not exact:
                 pos = pos[self._clear(state, unit, pos)]
@@ -463,12 +470,12 @@ class Nester:
             if ident in seen:
                 return
             seen.add(ident)
-            score = (placed * plan.area, -float(pos[:, 0].max() + unit.bounds[2]))
+            score = (placed * plan.score, -float(pos[:, 0].max() + unit.bounds[2]))
             if key not in best or score > best[key][:2]:
                 best[key] = (*score, plan, unit, pos)
 
         if not state.pieces:
-            moves = sorted(((min(lat.per_sheet, len(plan.todo)) * plan.area, p, lat)
+            moves = sorted(((min(lat.per_sheet, len(plan.todo)) * plan.score, p, lat)
                             for p, plan in enumerate(live) for lat in plan.lattices), key=lambda t: -t[0])
             for bound, p, lat in moves:
                 if bound < floor_score():
@@ -489,7 +496,7 @@ class Nester:
                     per_part = unit.area / len(unit.angles)
                     for k in np.flatnonzero(room):
                         parts = min(len(plan.todo), int(state.free_area[k] / per_part + 1e-9))
-                        groups.append((parts * plan.area, p, lat, int(k)))
+                        groups.append((parts * plan.score, p, lat, int(k)))
             groups.sort(key=lambda g: -g[0])
             for bound, p, lat, k in groups:
                 if bound < floor_score():
