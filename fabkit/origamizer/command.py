@@ -148,6 +148,11 @@ def run(mesh: Path, output: Path, *, folded: Path | None = None, svg: Path | Non
     yield f"{mesh}: origamized: " + "; ".join(parts) + f" -> {shown}"
 
 
+def _some(items: list, limit: int = 8) -> str:
+    """The first ``limit`` items, comma separated, with an ellipsis when there are more."""
+    return ", ".join(str(v) for v in items[:limit]) + (", ..." if len(items) > limit else "")
+
+
 def fold_summary(rep: dict) -> str:
     """One clause on the folded form: isometry, what stays inexact and why, penetration, tuck depth."""
     inexact = rep["inexact_vertex_molecules"]
@@ -155,13 +160,15 @@ def fold_summary(rep: dict) -> str:
     exact = rep["vertex_molecules_folded"] - n_bad
     why = []
     if inexact["no_closure"]:
-        why.append(f"{len(inexact['no_closure'])} whose tuck ends admit no closing ridge tree")
+        why.append(f"{len(inexact['no_closure'])} with no isometric fold found behind the surface "
+                   f"(at surface vertices {_some(inexact['no_closure'])})")
     if inexact["fallback"]:
-        why.append(f"{len(inexact['fallback'])} without a valid Voronoi layout")
+        why.append(f"{len(inexact['fallback'])} without a valid Voronoi layout (at {_some(inexact['fallback'])})")
     return (
         f"folded: faces exact to {rep['face_copy_error']:.1e}, edge tucks {rep['edge_tuck_strain']:.1e}; "
         f"vertex tucks {exact} of {rep['vertex_molecules_folded']} isometric"
-        + (f" (not: {', '.join(why)}; worst strain {rep['vertex_molecule_strain']:.2g})" if n_bad else "")
+        + (f" (NOT ISOMETRIC: {', '.join(why)}; their pieces are stretched up to {rep['vertex_molecule_strain']:.2g} "
+           "of a side length: the folded form there is not a paper fold)" if n_bad else "")
         + f", {rep['bent_tuck_ends']} of {rep['tuck_ends']} tuck ends bent ({2 * rep['bent_tuck_ends']} bend creases); "
         f"penetration: {rep['penetrating_segments']} tuck segments through the surface, "
         f"{rep['surface_edges_through_tucks']} surface edges through tucks, {rep['tuck_crossings']} tuck crossings, "

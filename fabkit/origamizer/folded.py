@@ -219,14 +219,21 @@ def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int 
     """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z)`` (K, n) -> residuals (K, m),
     Jacobians (K, m, n). Yields the trials (K, n) and their largest residuals (K,) every ``every``
     iterations and at the end (the caller may stop early). Each trial keeps its own damping; a
-    trial stops moving once its residuals are all within ``tol``."""
+    trial stops moving once its residuals are all within ``tol``, or once it stalls (its sum of
+    squares fell by less than 1e-3 of itself over ``every`` iterations)."""
     r, J = fun_jac(z)
     cost = np.einsum("km,km->k", r, r)
     lam = np.full(len(z), 1e-3)
     n = z.shape[1]
     eye = np.eye(n)
+    stalled = np.zeros(len(z), dtype=bool)
+    cost_then = cost.copy()
     for it in range(iterations):
-        live = (np.abs(r).max(axis=1) > tol) & (lam < 1e12)
+        if it and it % every == 0:
+            # a trial whose cost fell by less than a thousandth over the last ``every`` steps stalls
+            stalled |= cost > (1 - 1e-3) * cost_then
+            cost_then = cost.copy()
+        live = (np.abs(r).max(axis=1) > tol) & (lam < 1e12) & ~stalled
         if not live.any():
             break
         if it and it % every == 0:
@@ -360,7 +367,7 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
         return e <= EXACT and n_front == 0 and crossing == 0
 
     # unbent (four nudged starts), then bent, then bent again from four times as many starts for longer
-    plan = [(False, starts(4, 0.05), iterations)]
+    plan = [(False, starts(4, 0.05), iterations // 3)]
     if n_end:
         plan += [(True, bent_starts(max(restarts, 1)), iterations),
                  (True, bent_starts(4 * max(restarts, 1)), 3 * iterations)]
@@ -372,13 +379,18 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
         else:
             steps = _batched_lm(lambda z_, b=bend: fun_jac(z_, b), z0.copy(), iterations=its, tol=1e-13)
         z = err = None
+        hidden_since = None  # yields since an exact fold behind was found (then one more for fewer crossings)
         for z, err in steps:
+            if best is not None and best[0][:2] == (0, False):
+                hidden_since = 0 if hidden_since is None else hidden_since + 1
+                if hidden_since >= 1:
+                    break
             err = np.maximum(err, apart)
             # the exact trials not yet checked, smallest bends first
             g_sum = np.abs(np.mod(z[:, 3 * n_in: 3 * n_in + n_end] + np.pi, 2 * np.pi) - np.pi).sum(axis=1) \
                 if bend else np.zeros(len(z))
             fresh = [k for k in np.flatnonzero(err <= EXACT) if (run_no, k) not in seen]
-            for k in sorted(fresh, key=lambda k: g_sum[k])[:16]:
+            for k in sorted(fresh, key=lambda k: g_sum[k])[:8]:
                 seen.add((run_no, k))
                 if consider(k, z, err, bend):
                     return best[1]
@@ -900,7 +912,8 @@ FOLD_KEY = "fabkit:origamizer_fold"
 
 def tuck_metadata(state: FoldedState, sheet: Sheet, report: dict) -> FoldedState:
     """``state`` with its crease pattern's metadata holding :data:`FOLD_KEY` (tuck depth in the
-    pattern's units, vertex molecules folded / inexact, penetration counts); the faces'
+    pattern's units, vertex molecules folded / inexact and at which surface vertices, ``isometric``:
+    every piece within EXACT of its flat side lengths, penetration counts); the faces'
     kinds stay in ``fabkit:origamizer_faces`` ([kind, source] per face: 0 surface face,
     1 edge tuck, 2 vertex tuck)."""
     from fabkit.model import CreasePattern
@@ -911,7 +924,10 @@ def tuck_metadata(state: FoldedState, sheet: Sheet, report: dict) -> FoldedState
             "surface_edges_through_tucks", "tuck_crossings", "tuck_points_in_front", "vertex_molecules_folded",
             "bent_tuck_ends")
     info = {k: report[k] for k in keep}
-    info["inexact_vertex_molecules"] = len(inexact["fallback"]) + len(inexact["no_closure"])
+    inexact_at = sorted(inexact["fallback"] + inexact["no_closure"])
+    info["inexact_vertex_molecules"] = len(inexact_at)
+    info["inexact_vertex_molecules_at"] = [int(v) for v in inexact_at]
+    info["isometric"] = not inexact_at and report["piece_strain"] <= EXACT
     meta = {**cp.metadata, FOLD_KEY: info}
     ncp = CreasePattern(cp.vertices_coords, cp.edges_vertices, cp.edges_assignment, cp.edges_foldAngle,
                         cp.faces_list, frame_unit=cp.frame_unit, metadata=meta)
@@ -1057,9 +1073,21 @@ def surface_panels(motion):
 def surface_panels_note(info: dict) -> str:
     """One line for ``fabkit panels`` / ``cut`` on an origamized fold (``info`` from :func:`surface_panels`)."""
     depth = info.get("tuck_depth")
+    n_bad = int(info.get("inexact_vertex_molecules", 0))
+    hits = sum(int(info.get(k, 0)) for k in ("penetrating_segments", "surface_edges_through_tucks",
+                                             "tuck_points_in_front"))
+    warn = ""
+    if n_bad:
+        at = info.get("inexact_vertex_molecules_at", [])
+        warn += (f"; WARNING: {n_bad} vertex tucks are not isometric (pieces stretched up to "
+                 f"{info.get('vertex_molecule_strain', float('nan')):.2g} of a side length; at surface vertices "
+                 f"{', '.join(str(v) for v in at[:12])}{', ...' if len(at) > 12 else ''}): the paper there does not "
+                 "fold as drawn, and the tuck depth counts those tucks unchecked")
+    if hits:
+        warn += f"; WARNING: {hits} tuck penetrations of the surface (see the origamize report)"
     return (
         f"origamized fold: panels of its {info['surface_faces']} surface faces only (of {info['sheet_faces']} sheet "
         "faces); the tucks stay flat-folded paper (the hinge layer), each edge tuck in the trim plane of its edge"
         + (f", up to {depth:.3g} mm behind the surface" if depth is not None else "")
-        + "; back plies meet the vertex tucks: --style tapered (panels only) keeps the back free"
+        + "; back plies meet the vertex tucks: --style tapered (panels only) keeps the back free" + warn
     )

@@ -183,3 +183,110 @@ def test_cli_folded_goes_on_to_panels(tmp_path, capsys):
     assert code == 0, err
     assert "panels of its 6 surface faces" in out and "6 panels" in out
     assert (tmp_path / "q.step").exists()
+
+
+@pytest.fixture(scope="module")
+def mask_fold():
+    from fabkit.origamizer import mesh
+
+    res = origamize(mesh.read_mesh(MESHES / "mask128.obj"))
+    return res, fold_sheet(res.surface, res.layout, res.sheet)
+
+
+def test_mask_vertex_tucks_isometric_and_behind(mask_fold):
+    """Mask (128 faces): nearly every vertex tuck folds isometrically (41 of 61 before the batched
+    solve); what the report calls isometric is so piece by piece (side lengths flat vs folded), and
+    what it calls inexact is exactly what is not. At the convex vertices the tuck points lie in
+    every incident face's back half-space."""
+    from fabkit.origamizer.crease_pattern import KIND_VERTEX
+
+    res, fs = mask_fold
+    rep = fs.report
+    sheet, pos = fs.sheet, fs.state.vertices_coords
+    bad = rep["inexact_vertex_molecules"]
+    assert rep["vertex_molecules_folded"] == 61
+    assert len(bad["no_closure"]) + len(bad["fallback"]) <= 4
+    err = _side_errors(sheet.cp, pos)
+    vertex_pieces = sheet.faces_kind == KIND_VERTEX
+    strained = set(np.unique(sheet.faces_source[vertex_pieces & (err > 1e-9)]).tolist())
+    assert strained == set(bad["no_closure"]) | set(bad["fallback"])
+    # faces and edge tucks stay exact whatever the vertex tucks do
+    assert err[~vertex_pieces].max() < 1e-9
+    # behind: at a convex vertex the back is the intersection of the faces' back half-spaces, at a
+    # concave one (every edge a valley) their union
+    surface = res.surface
+    x = surface.vertices
+    he = surface.halfedges()
+    rho, normals = surface_fold_angles(surface, he)
+    convex = np.ones(surface.num_vertices, dtype=bool)
+    concave = np.ones(surface.num_vertices, dtype=bool)
+    for ends_ in (he.origin, he.target):
+        np.logical_and.at(convex, ends_, rho[he.edge] <= 1e-12)  # mountain seen from the front
+        np.logical_and.at(concave, ends_, rho[he.edge] >= -1e-12)
+    faces_at = [[] for _ in range(surface.num_vertices)]
+    for f, face in enumerate(surface.faces):
+        for v in face:
+            faces_at[v].append(f)
+    checked = {"convex": 0, "concave": 0}
+    tol = 1e-9 * float(np.ptp(x, axis=0).max())
+    for p in np.flatnonzero(sheet.vertex_role != "corner"):
+        v = int(sheet.vertex_anchor[p])
+        if v in strained:
+            continue
+        ahead = normals[faces_at[v]] @ (pos[p] - x[v])
+        if convex[v]:
+            assert ahead.max() <= tol
+            checked["convex"] += 1
+        elif concave[v]:
+            assert ahead.min() <= tol
+            checked["concave"] += 1
+    assert checked["convex"] >= 60 and checked["concave"] >= 8, checked
+    assert rep["tuck_points_in_front"] == 0 and rep["penetrating_segments"] == 0
+
+
+def test_mask_bend_vertices_meet_kawasaki(mask_fold):
+    """Every bend vertex of the mask's sheet (two axis pieces, two bend creases) is flat-foldable:
+    alternate angles about it sum to pi, and its two bend creases fold by opposite angles."""
+    _, fs = mask_fold
+    sheet = fs.sheet
+    cp = sheet.cp
+    bends = np.flatnonzero(sheet.vertex_role == "bend")
+    assert len(bends) == fs.report["bent_tuck_ends"] > 0
+    xy = cp.vertices_coords
+    ev = cp.edges_vertices
+    for b in bends:
+        at = np.flatnonzero((ev == b).any(axis=1))
+        other = np.where(ev[at, 0] == b, ev[at, 1], ev[at, 0])
+        d = xy[other] - xy[b]
+        ang = np.sort(np.arctan2(d[:, 1], d[:, 0]))
+        sectors = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+        assert len(sectors) == 4
+        assert sectors[0::2].sum() == pytest.approx(np.pi, abs=1e-9)
+        bend_angles = cp.edges_foldAngle[at[sheet.tags[at] == "bend"]]
+        assert bend_angles.sum() == pytest.approx(0.0, abs=1e-7)
+
+
+def test_inexact_tucks_are_said_so(folds):
+    """The cube corner's vertex tuck cannot close behind: the command's summary and the panels'
+    note both say it is not isometric, and the folded form's metadata records where."""
+    from fabkit.model import Motion
+    from fabkit.origamizer.command import fold_summary
+    from fabkit.origamizer.folded import FOLD_KEY, surface_panels_note, tuck_metadata
+
+    res, fs = folds["cube_corner"]
+    corner = fs.report["inexact_vertex_molecules"]["no_closure"]
+    assert "NOT ISOMETRIC" in fold_summary(fs.report)
+    state = tuck_metadata(fs.state, fs.sheet, fs.report)
+    record = state.crease_pattern.metadata[FOLD_KEY]
+    assert record["isometric"] is False and record["inexact_vertex_molecules_at"] == corner
+    motion = Motion(state.crease_pattern, state.vertices_coords[None], state.edges_foldAngle[None], np.array([100.0]))
+    _, info = surface_panels(motion)
+    note = surface_panels_note(info)
+    assert "WARNING: 1 vertex tucks are not isometric" in note and "tuck penetrations" in note
+    # an isometric fold carries no warning
+    res_q, fs_q = folds["qbert"]
+    state_q = tuck_metadata(fs_q.state, fs_q.sheet, fs_q.report)
+    assert state_q.crease_pattern.metadata[FOLD_KEY]["isometric"] is True
+    motion_q = Motion(state_q.crease_pattern, state_q.vertices_coords[None], state_q.edges_foldAngle[None],
+                      np.array([100.0]))
+    assert "WARNING" not in surface_panels_note(surface_panels(motion_q)[1])
