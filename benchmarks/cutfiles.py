@@ -142,16 +142,16 @@ def phases_job(tmp: Path) -> None:
     print(f"  the same parts at 1 mm spacing: sheets {len(tight.sheets)} (bound >= {least}; {each}); sheet use "
           f"{overall:.1%} overall, {full:.1%} on the full sheets (bound {best_use:.1%}); aim {AIM_USE:.0%}, "
           f"{_ratio(full, AIM_USE)}; nest + marks {dt:.2f} / {dc:.2f} s")
-    c0, t0 = _cpu_self(), time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     one = nest([shapely.Polygon(p.outline) for p in parts], SHEET, spacing=layout.spacing + layout.kerf,
                margin=layout.margin, lattice=False)
-    dt_one = time.perf_counter() - t0
-    c0, t0 = _cpu_self(), time.perf_counter()
+    dt_one, dc_one = time.perf_counter() - t0, time.process_time() - c0
+    c0, t0 = time.process_time(), time.perf_counter()
     lat = nest([shapely.Polygon(p.outline) for p in parts], SHEET, spacing=layout.spacing + layout.kerf,
                margin=layout.margin)
-    dt_lat = time.perf_counter() - t0
-    print(f"  nesting alone: lattices {lat[1]} sheets in {dt_lat:.2f} s; one by one (bottom-left) {one[1]} sheets "
-          f"in {dt_one:.2f} s")
+    dt_lat, dc_lat = time.perf_counter() - t0, time.process_time() - c0
+    print(f"  nesting alone (wall / CPU s): lattices {lat[1]} sheets in {dt_lat:.2f} / {dc_lat:.2f}; one by one "
+          f"(bottom-left) {one[1]} sheets in {dt_one:.2f} / {dc_one:.2f}")
 
 
 def random_job() -> None:
