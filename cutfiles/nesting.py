@@ -505,6 +505,7 @@ class Nester:
                 size = unit.bounds[2:] - unit.bounds[:2]
                 sets = [((id(lat), k), pos) for pos in anchored_positions(lat, boxes[k])]
                 for c, (sub, corner) in enumerate(corners[k]):
+                    sub = np.r_[np.maximum(sub[:2], usable[:2]), np.minimum(sub[2:], usable[2:])]
                     if (sub[2:] - sub[:2] >= size - _TOL).all():
                         sets += [((id(lat), k, c), pos) for pos in anchored_positions(lat, sub, (corner,), None)]
                 sets = [(key, _inside_free(free, unit.vertices, pos)) for key, pos in sets]
