@@ -394,7 +394,7 @@ def lattice_shifts(lattice: Lattice, steps: tuple[int, int] = (6, 2)) -> NDArray
 
 
 def anchored_positions(lattice: Lattice, box: NDArray, corners: Sequence[int] = (0, 1, 2, 3),
-                       steps: tuple[int, int] | None = (4, 2)) -> list[NDArray]:
+                       steps: tuple[int, int] | None = (2, 1)) -> list[NDArray]:
     """Position sets (N, 2) of a lattice whose unit boxes lie in ``box`` (x0 y0 x1 y1), to try on a used sheet.
 
     The lattice flush with the box's ``corners`` (0 lower left, 1 lower right,
