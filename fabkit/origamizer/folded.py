@@ -54,7 +54,8 @@ BEND_AT = (0.02, 0.49)
 """Where a tuck end's bend crease may meet the axis: this range of shares of the axis from the
 vertex end (below one half, so the bends of an axis's two ends never cross)."""
 EXACT = 1e-9
-"""Largest side-length error, relative to the mean surface edge, of a piece counted as exact."""
+"""Largest side-length error of a piece, relative to that side's flat length, counted as exact
+(the measure of :func:`piece_errors`)."""
 
 
 def vertex_normals(surface: Surface, face_normals: NDArray) -> NDArray:
@@ -102,6 +103,14 @@ def _pairs_of_pieces(faces: list) -> NDArray:
     if not out:
         return np.zeros((0, 2), dtype=np.int64)
     return np.unique(np.sort(np.asarray(out, dtype=np.int64), axis=1), axis=0)
+
+
+def _cross3(a: NDArray, b: NDArray) -> NDArray:
+    """Cross product of the last axes (..., 3), broadcast; np.cross without its axis handling
+    (the molecule solves call it hundreds of thousands of times)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _rotate(v: NDArray, axis: NDArray, angle: NDArray) -> NDArray:
@@ -171,7 +180,7 @@ class MoleculeFold:
     ends: NDArray[np.int64]  # indices into TuckEnds
     bends: NDArray[np.float64]  # (len(ends),) rad, 0 where not bent
     at: NDArray[np.float64]  # (len(ends),) share of the axis where each bend crease meets it
-    error: float  # largest side-length error of its pieces, relative to the mean surface edge
+    error: float  # largest side-length error of its pieces, relative to the side's flat length
     in_front: int  # its points in front of the vertex's star
 
 
@@ -201,11 +210,11 @@ def _leaf_frames(A0: NDArray, run: NDArray, g: NDArray, t: NDArray) -> tuple[NDA
     k = raw / np.maximum(size, 1e-300)
     c, sn = np.cos(g)[..., None], np.sin(g)[..., None]
     kv = np.einsum("...i,...i->...", k, A0)[..., None]
-    kxv = np.cross(k, A0)
+    kxv = _cross3(k, A0)
     leaf = A0 * c + kxv * sn + k * kv * (1 - c)
     d_g = -A0 * sn + kxv * c + k * kv * sn
     dk = (run - k * np.einsum("...i,...i->...", k, run)[..., None]) / np.maximum(size, 1e-300)
-    d_s = np.cross(dk, A0) * sn + (dk * kv + k * np.einsum("...i,...i->...", dk, A0)[..., None]) * (1 - c)
+    d_s = _cross3(dk, A0) * sn + (dk * kv + k * np.einsum("...i,...i->...", dk, A0)[..., None]) * (1 - c)
     return leaf, d_g, d_s * (0.5 * (hi - lo) * np.cos(t))[..., None]
 
 
@@ -217,7 +226,7 @@ def _share(t: NDArray) -> NDArray:
 
 def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int = 15):
     """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z)`` (K, n) -> residuals (K, m),
-    Jacobians (K, m, n). Yields the trials (K, n) and their largest residuals (K,) every ``every``
+    Jacobians (K, m, n). Yields the trials (K, n) and their residuals (K, m) every ``every``
     iterations and at the end (the caller may stop early). Each trial keeps its own damping; a
     trial stops moving once its residuals are all within ``tol``, or once it stalls (its sum of
     squares fell by less than 1e-3 of itself over ``every`` iterations)."""
@@ -237,15 +246,16 @@ def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int 
         if not live.any():
             break
         if it and it % every == 0:
-            yield z, np.abs(r).max(axis=1, initial=0.0)
-        Jl = J[live]
+            yield z, r
+        every_live = bool(live.all())
+        Jl = J if every_live else J[live]
         Jt = Jl.transpose(0, 2, 1)
         JtJ = Jt @ Jl
-        grad = (Jt @ r[live][..., None])[..., 0]
+        grad = (Jt @ (r if every_live else r[live])[..., None])[..., 0]
         diag = np.einsum("kii->ki", JtJ)
         A = JtJ + lam[live, None, None] * (diag[:, :, None] * eye + 1e-9 * eye)
         step = -np.linalg.solve(A, grad[..., None])[..., 0]
-        trial = z[live] + step
+        trial = (z if every_live else z[live]) + step
         r_new, J_new = fun_jac(trial)
         cost_new = np.einsum("km,km->k", r_new, r_new)
         better = cost_new < cost[live]
@@ -254,7 +264,7 @@ def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int 
         z[ok], r[ok], J[ok], cost[ok] = trial[better], r_new[better], J_new[better], cost_new[better]
         lam[ok] = np.maximum(lam[ok] / 3.0, 1e-12)
         lam[idx[~better]] *= 4.0
-    yield z, np.abs(r).max(axis=1, initial=0.0)
+    yield z, r
 
 
 def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
@@ -291,7 +301,7 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
             elif p in leaf_index:
                 kind[r, c], slot[r, c] = 2, leaf_index[p]
     live = (kind > 0).any(axis=1)
-    apart = float(rest[~live].max(initial=0.0)) / scale  # two corners of one piece, both at X
+    apart = 1.0 if (rest[~live] > 0).any() else 0.0  # two corners of one piece, both at X: relative error 1
     pairs, rest, kind, slot = pairs[live], rest[live], kind[live], slot[live]
     row_of = np.where(kind == 1, slot, np.where(kind == 2, n_in + slot, n_in + n_end))
     rows = np.arange(len(pairs))
@@ -375,17 +385,18 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
         if run_no == 2 and best is not None and best[0][:2] == (0, False):
             break  # exact and behind already: more starts only for fewer tuck crossings
         if not (len(pairs) and z0.shape[1]):
-            steps = iter([(z0, np.zeros(len(z0)))])
+            steps = iter([(z0, np.zeros((len(z0), len(pairs))))])
         else:
             steps = _batched_lm(lambda z_, b=bend: fun_jac(z_, b), z0.copy(), iterations=its, tol=1e-13)
         z = err = None
         hidden_since = None  # yields since an exact fold behind was found (then one more for fewer crossings)
-        for z, err in steps:
+        for z, res in steps:
             if best is not None and best[0][:2] == (0, False):
                 hidden_since = 0 if hidden_since is None else hidden_since + 1
                 if hidden_since >= 1:
                     break
-            err = np.maximum(err, apart)
+            # side-length errors relative to the flat sides (the measure of piece_errors)
+            err = np.maximum(np.abs(res * (scale / np.maximum(rest, 1e-300))).max(axis=1, initial=0.0), apart)
             # the exact trials not yet checked, smallest bends first
             g_sum = np.abs(np.mod(z[:, 3 * n_in: 3 * n_in + n_end] + np.pi, 2 * np.pi) - np.pi).sum(axis=1) \
                 if bend else np.zeros(len(z))
@@ -432,11 +443,11 @@ def _local_crossings(faces: list, role: NDArray, X: NDArray, inner: NDArray, q: 
         if share is not None and share[k] > 0:
             b = pid(("bend", int(e)), ends.start[e] + share[k] * (ends.far_pos[e] - ends.start[e]))
             tris += [[0, a, b], [0, b, xj], [xj, b, far]]
-            moves += [True, False, False]
+            moves += [True, True, True]
             faces_ += [False, False, False]
         else:
             tris += [[0, a, far], [0, far, xj]]
-            moves += [False, False]
+            moves += [True, True]
             faces_ += [False, False]
     if star is not None:
         for t in star:
@@ -788,14 +799,14 @@ def _segment_hits_pairs(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> N
     d = p1 - p0
     e1 = tri[:, 1] - tri[:, 0]
     e2 = tri[:, 2] - tri[:, 0]
-    h = np.cross(d, e2)
+    h = _cross3(d, e2)
     det = np.einsum("ij,ij->i", e1, h)
-    size = np.linalg.norm(d, axis=1) * np.linalg.norm(np.cross(e1, e2), axis=1)
+    size = np.linalg.norm(d, axis=1) * np.linalg.norm(_cross3(e1, e2), axis=1)
     ok = np.abs(det) > 1e-9 * np.maximum(size, 1e-300)
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
     s = p0 - tri[:, 0]
     u = np.einsum("ij,ij->i", s, h) * inv
-    q = np.cross(s, e1)
+    q = _cross3(s, e1)
     v = np.einsum("ij,ij->i", d, q) * inv
     t = np.einsum("ij,ij->i", e2, q) * inv
     return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
