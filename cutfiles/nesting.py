@@ -441,7 +441,10 @@ class Nester:
         parts their area could hold, largest first, until that bound falls
         below the moves found; positions whose unit has a vertex outside the
         free space are dropped (cheap), the rest checked exactly
-        (:meth:`_clear`). Ties go to the placement reaching least far right.
+        (:meth:`_clear`). A class's last units are offered both in columns from
+        the left and in rows from the bottom (the strip left is then as wide as
+        the sheet, and its rows as long); ties go to the block reaching least
+        far right (columns) or up (rows).
         """
         from cutfiles.lattice import anchored_positions
 
@@ -462,17 +465,22 @@ class Nester:
                 return
             if not exact:
                 pos = pos[self._clear(state, unit, pos)]
-            pos = pos[: -(-len(plan.todo) // len(unit.angles))]
-            placed = min(len(pos) * len(unit.angles), len(plan.todo))
-            if not placed:
-                return
-            ident = (p, id(lat), len(pos), *np.round(pos[0], 6))
-            if ident in seen:
-                return
-            seen.add(ident)
-            score = (placed * plan.score, -float(pos[:, 0].max() + unit.bounds[2]))
-            if key not in best or score > best[key][:2]:
-                best[key] = (*score, plan, unit, pos)
+            needed = -(-len(plan.todo) // len(unit.angles))
+            orders = [pos[:needed]]
+            if len(pos) > needed:  # a class's last units: in columns from the left, or in rows from the bottom
+                orders.append(pos[np.lexsort((pos[:, 0], np.round(pos[:, 1], 6)))][:needed])
+            for rows, pos in enumerate(orders):
+                placed = min(len(pos) * len(unit.angles), len(plan.todo))
+                if not placed:
+                    continue
+                ident = (p, id(lat), rows, len(pos), *np.round(pos[0], 6))
+                if ident in seen:
+                    continue
+                seen.add(ident)
+                reach = float((pos[:, rows] + unit.bounds[2 + rows]).max())  # how far right (columns), up (rows)
+                score = (placed * plan.score, -reach)
+                if (*key, rows) not in best or score > best[(*key, rows)][:2]:
+                    best[(*key, rows)] = (*score, plan, unit, pos)
 
         if not state.pieces:
             moves = sorted(((min(lat.per_sheet, len(plan.todo)) * plan.score, p, lat)
