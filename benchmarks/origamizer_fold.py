@@ -54,6 +54,9 @@ def main() -> None:
               f"{r['penetrating_segments']}, surface edges through tucks {r['surface_edges_through_tucks']}, "
               f"tuck crossings {r['tuck_crossings']} (aim 0 each); molecules with a local crossing "
               f"{len(r['molecules_in_front'])}")
+        kinds = r["tuck_crossing_pairs"]
+        print("  crossing (segment, piece) pairs: " + ", ".join(f"{k.replace('_', '-')} {v}" for k, v in kinds.items())
+              + " (edge-edge: two edge tucks at a vertex whose bisecting proxies converge; inexact: a strained piece)")
         print(f"  tuck depth {r['tuck_depth']:.4g} (units of the mesh); bent tuck ends {r['bent_tuck_ends']}/{r['tuck_ends']}; "
               f"fold {wall:.2f} s wall, {cpu:.2f} s CPU")
 

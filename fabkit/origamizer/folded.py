@@ -403,6 +403,11 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
             fresh = [k for k in np.flatnonzero(err <= EXACT) if (run_no, k) not in seen]
             for k in sorted(fresh, key=lambda k: g_sum[k])[:8]:
                 seen.add((run_no, k))
+                # many starts end in the same fold: check each fold (its ridge nodes to 1e-6) once
+                shape = tuple(np.round(z[k, : 3 * n_in], 6)) + (bend,)
+                if shape in seen:
+                    continue
+                seen.add(shape)
                 if consider(k, z, err, bend):
                     return best[1]
         for k in np.argsort(err)[:4]:
@@ -767,14 +772,22 @@ def _fan(faces) -> NDArray:
 
 
 def _crossings(p0: NDArray, p1: NDArray, tri: NDArray, skip=None, eps: float = 1e-7, chunk: float = 2e6) -> NDArray:
-    """Which segments (S,) cross some triangle (T, 3, 3) strictly; ``skip(rows, cols)`` -> bool mask of pairs to ignore.
+    """Which segments (S,) cross some triangle (T, 3, 3) strictly (see :func:`_crossing_pairs`)."""
+    out = np.zeros(len(p0), dtype=bool)
+    out[_crossing_pairs(p0, p1, tri, skip, eps, chunk)[0]] = True
+    return out
 
-    Pairs are pre-filtered by bounding boxes (a KD-tree on the triangles' centres)."""
+
+def _crossing_pairs(p0: NDArray, p1: NDArray, tri: NDArray, skip=None, eps: float = 1e-7,
+                    chunk: float = 2e6) -> tuple[NDArray, NDArray]:
+    """Every (segment, triangle) pair, as index arrays (N,), (N,), where segment p0 -> p1 (S, 3)
+    crosses triangle (T, 3, 3) strictly inside both; ``skip(rows, cols)`` -> bool mask of pairs
+    to ignore. Pairs are pre-filtered by bounding spheres (a KD-tree on the triangles' centres)."""
     from scipy.spatial import cKDTree
 
-    out = np.zeros(len(p0), dtype=bool)
+    none = np.zeros(0, dtype=np.int64)
     if not len(p0) or not len(tri):
-        return out
+        return none, none
     centre = tri.mean(axis=1)
     reach = float(np.linalg.norm(tri - centre[:, None, :], axis=2).max())
     mid = 0.5 * (p0 + p1)
@@ -782,16 +795,17 @@ def _crossings(p0: NDArray, p1: NDArray, tri: NDArray, skip=None, eps: float = 1
     tree = cKDTree(centre)
     near = tree.query_ball_point(mid, half + reach + 1e-12)
     rows = np.repeat(np.arange(len(p0)), [len(n) for n in near])
-    cols = np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if len(rows) else np.zeros(0, dtype=np.int64)
+    cols = np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if len(rows) else none
     if skip is not None and len(rows):
         keep = ~skip(rows, cols)
         rows, cols = rows[keep], cols[keep]
     step = int(chunk)
+    hit_r, hit_c = [none], [none]
     for start in range(0, len(rows), step):
         r, c = rows[start: start + step], cols[start: start + step]
         hit = _segment_hits_pairs(p0[r], p1[r], tri[c], eps)
-        out[r[hit]] = True
-    return out
+        hit_r.append(r[hit]), hit_c.append(c[hit])
+    return np.concatenate(hit_r), np.concatenate(hit_c)
 
 
 def _segment_hits_pairs(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> NDArray:
@@ -852,7 +866,9 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
     ``penetrating_segments``: tuck creases and tuck boundary segments crossing a surface face;
     ``surface_edges_through_tucks``: surface edges crossing a tuck piece;
     ``tuck_crossings``: tuck segments crossing a tuck piece they share no sheet vertex with
-    (a molecule through another's proxy); ``tuck_points_in_front``: tuck points in front of
+    (strictly inside both: a segment through a point shared in 3D only is not counted);
+    ``tuck_crossing_pairs``: the crossing (segment, piece) pairs by kind
+    (:func:`_classify_tuck_crossings`); ``tuck_points_in_front``: tuck points in front of
     their own vertex's star of faces.
     """
     cp = sheet.cp
@@ -865,8 +881,9 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
     surf_tri, _ = _fan(surface.faces)
     crossing = _crossings(pos[segs[:, 0]], pos[segs[:, 1]], x[surf_tri]).sum() if len(segs) else 0
     cp_faces = cp.faces_list
-    tuck_faces = [cp_faces[f] for f in np.flatnonzero(sheet.faces_kind != KIND_FACE)]
-    tuck_tri, _ = _fan(tuck_faces)
+    tuck_face_ids = np.flatnonzero(sheet.faces_kind != KIND_FACE)
+    tuck_tri, tri_owner = _fan([cp_faces[f] for f in tuck_face_ids])
+    tri_owner = tuck_face_ids[tri_owner]
     he = surface.halfedges()
     through = _crossings(x[he.edges[:, 0]], x[he.edges[:, 1]], pos[tuck_tri]).sum() if len(tuck_tri) else 0
 
@@ -875,8 +892,10 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
         t = tuck_tri[cols]
         return (s[:, :, None] == t[:, None, :]).any(axis=(1, 2))
 
-    tuck_cross = _crossings(pos[segs[:, 0]], pos[segs[:, 1]], pos[tuck_tri], skip=shares).sum() \
-        if len(segs) and len(tuck_tri) else 0
+    rows, cols = _crossing_pairs(pos[segs[:, 0]], pos[segs[:, 1]], pos[tuck_tri], skip=shares) \
+        if len(segs) and len(tuck_tri) else (np.zeros(0, dtype=np.int64),) * 2
+    tuck_cross = len(np.unique(rows))
+    kinds_of_pairs = _classify_tuck_crossings(sheet, piece_errors(cp, pos), ef[tuck_edge][rows], tri_owner[cols])
     faces_of: list[list[int]] = [[] for _ in range(surface.num_vertices)]
     for f, face in enumerate(surface.faces):
         for v in face:
@@ -891,7 +910,36 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
         if len(u) and faces_of[v]:
             front += int(_in_front_of_star(surface, normals, vnorm, int(v), u, faces_of[v], 1e-9 * scale).sum())
     return {"penetrating_segments": int(crossing), "surface_edges_through_tucks": int(through),
-            "tuck_crossings": int(tuck_cross), "tuck_points_in_front": int(front), "penetration_checked": True}
+            "tuck_crossings": int(tuck_cross), "tuck_crossing_pairs": kinds_of_pairs,
+            "tuck_points_in_front": int(front), "penetration_checked": True}
+
+
+def _classify_tuck_crossings(sheet: Sheet, piece_err: NDArray, seg_faces: NDArray, tri_face: NDArray) -> dict:
+    """Crossing (segment, tuck piece) pairs (N,) by what crosses what: ``inexact`` (a piece off
+    isometry takes part: the crossing says nothing of a paper fold), ``edge_edge`` (two edge tucks,
+    in practice at a common vertex, where bisecting proxies converge), ``vertex_self`` (one vertex
+    tuck's own pages), ``vertex_edge`` (a vertex tuck and an edge tuck), ``vertex_vertex`` (two
+    vertex tucks). ``seg_faces`` (N, 2) the CP faces on either side of the segment (-1 for none),
+    ``tri_face`` (N,) the CP face of the piece."""
+    kind, source = sheet.faces_kind, sheet.faces_source
+    out = {"inexact": 0, "edge_edge": 0, "vertex_self": 0, "vertex_edge": 0, "vertex_vertex": 0}
+    for (fa, fb), t in zip(seg_faces, tri_face):
+        sides = [int(f) for f in (fa, fb) if f >= 0]
+        if max(piece_err[sides + [int(t)]]) > EXACT:
+            out["inexact"] += 1
+            continue
+        mine = {(int(kind[f]), int(source[f])) for f in sides}
+        other = (int(kind[t]), int(source[t]))
+        kinds = {k for k, _ in mine} | {other[0]}
+        if other in mine and other[0] == KIND_VERTEX:
+            out["vertex_self"] += 1
+        elif kinds == {KIND_EDGE}:
+            out["edge_edge"] += 1
+        elif kinds == {KIND_VERTEX}:
+            out["vertex_vertex"] += 1
+        else:
+            out["vertex_edge"] += 1
+    return out
 
 
 def tuck_depth(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray) -> dict:

@@ -290,3 +290,48 @@ def test_inexact_tucks_are_said_so(folds):
     motion_q = Motion(state_q.crease_pattern, state_q.vertices_coords[None], state_q.edges_foldAngle[None],
                       np.array([100.0]))
     assert "WARNING" not in surface_panels_note(surface_panels(motion_q)[1])
+
+
+def _brute_force_crossing_pairs(cp, kinds, pos):
+    """Every (tuck segment, tuck triangle) pair with no sheet vertex in common whose segment passes
+    strictly through the triangle: p0 + t (p1 - p0) = a + u (b - a) + v (c - a) solved as a 3x3
+    system, 0 < t < 1, u, v > 0, u + v < 1 (1e-7 inside)."""
+    from fabkit.origamizer.crease_pattern import KIND_FACE
+
+    ef = cp.edges_faces
+    seg_kind = np.where(ef >= 0, kinds[np.maximum(ef, 0)], -1)
+    segs = cp.edges_vertices[(seg_kind != KIND_FACE).all(axis=1)]
+    tris = [(f[0], f[k], f[k + 1]) for i, f in enumerate(cp.faces_list) if kinds[i] != KIND_FACE
+            for k in range(1, len(f) - 1)]
+    count = 0
+    for s0, s1 in segs:
+        for t in tris:
+            if {s0, s1} & set(t):
+                continue
+            a, b, c = pos[list(t)]
+            M = np.column_stack([pos[s1] - pos[s0], a - b, a - c])
+            if abs(np.linalg.det(M)) < 1e-12:
+                continue
+            tt, u, v = np.linalg.solve(M, a - pos[s0])
+            count += bool(1e-7 < tt < 1 - 1e-7 and u > 1e-7 and v > 1e-7 and u + v < 1 - 1e-7)
+    return count
+
+
+def test_tuck_crossing_pairs_match_brute_force(folds):
+    """The crossing check (KD-tree pre-filter, pairwise Moller-Trumbore) finds exactly the pairs a
+    plain linear solve over all pairs finds, on the Q*bert fold and on one with a ridge node pushed
+    through its neighbours; the kinds add up to the pairs."""
+    res, fs = folds["qbert"]
+    _, normals = surface_fold_angles(res.surface, res.surface.halfedges())
+    cp = fs.sheet.cp
+    pos = fs.state.vertices_coords
+    rep = penetrations(res.surface, fs.sheet, pos, normals)
+    assert sum(rep["tuck_crossing_pairs"].values()) == _brute_force_crossing_pairs(cp, fs.sheet.faces_kind, pos)
+    moved = pos.copy()
+    inner = np.flatnonzero(fs.sheet.vertex_role == "vertex")
+    moved[inner[0]] = moved[inner[0]] + 0.4 * (moved[inner[-1]] - moved[inner[0]]) + [0.05, -0.03, 0.02]
+    rep = penetrations(res.surface, fs.sheet, moved, normals)
+    pairs = _brute_force_crossing_pairs(cp, fs.sheet.faces_kind, moved)
+    assert pairs >= 1 and sum(rep["tuck_crossing_pairs"].values()) == pairs
+    # the moved node stretches its pieces: its crossings are the inexact kind
+    assert rep["tuck_crossing_pairs"]["inexact"] > 0
