@@ -209,6 +209,18 @@ def _inside_convex(p: NDArray, poly: NDArray, tol: float) -> bool:
 
 
 def vertex_molecule(corners: NDArray, mids: NDArray, tol: float, free: NDArray | None = None) -> tuple[list, bool]:
+    """Pieces of one vertex-tucking molecule (see ``_molecule_pieces``), computed about the corners' centroid.
+
+    Circumcentres from sheet coordinates far from the origin lose the digits a molecule of
+    1e-4 edge lengths needs (|p|^2 terms cancel), so the corners are moved to their centroid first.
+    """
+    corners = np.asarray(corners, dtype=np.float64)
+    origin = corners.mean(axis=0)
+    pieces, valid = _molecule_pieces(corners - origin, np.asarray(mids, dtype=np.float64) - origin, tol, free)
+    return [(pts + origin, tags) for pts, tags in pieces], valid
+
+
+def _molecule_pieces(corners: NDArray, mids: NDArray, tol: float, free: NDArray | None = None) -> tuple[list, bool]:
     """Pieces of one vertex-tucking molecule.
 
     ``corners`` (N, 2) CCW corner copies, ``mids`` (N, 2) midpoint of the side from
@@ -424,13 +436,15 @@ def invalid_molecule_vertices(rings, theta: NDArray, w_slot: NDArray, vertices=N
     The polygon of vertex i is rebuilt from its sides alone: side k has length
     w(i, gap k) and direction Phi_k (congruent to the sheet's polygon, maybe mirrored).
     """
-    from fabkit.origamizer.layout import closure_system
+    from fabkit.origamizer.layout import closure_system, turning_angles
 
     _, _, phi = closure_system(rings, theta)
     side = w_slot[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
     scale = float(rings.lengths.mean())
+    todo = np.arange(rings.num_vertices) if vertices is None else np.asarray(vertices, dtype=np.int64)
+    todo = todo[~strictly_gabriel(rings, turning_angles(rings, theta), side, todo)]
     bad = []
-    for v in range(rings.num_vertices) if vertices is None else np.asarray(vertices).tolist():
+    for v in todo.tolist():
         sl = slice(int(rings.offsets[v]), int(rings.offsets[v + 1]))
         s = side[sl]
         if len(s) < 3:
@@ -444,6 +458,46 @@ def invalid_molecule_vertices(rings, theta: NDArray, w_slot: NDArray, vertices=N
         if not valid:
             bad.append(v)
     return np.asarray(bad, dtype=np.int64)
+
+
+def _ring_triples(rings, vertices: NDArray) -> NDArray[np.int64]:
+    """(Q, 3) slot indices (k, k + 1, j) of every tuck side k and other corner j of the rings of ``vertices``."""
+    size = np.diff(rings.offsets)[vertices]
+    out = [np.zeros((0, 3), dtype=np.int64)]
+    for N in np.unique(size[size >= 3]).tolist():
+        k, j = np.meshgrid(np.arange(N), np.arange(N), indexing="ij")
+        k, j = k.ravel(), j.ravel()
+        keep = (j != k) & (j != (k + 1) % N)
+        tpl = np.column_stack([k[keep], (k[keep] + 1) % N, j[keep]])
+        starts = rings.offsets[vertices[size == N]]
+        out.append((starts[:, None, None] + tpl[None]).reshape(-1, 3))
+    tri = np.concatenate(out)
+    return tri[rings.gap_edge[tri[:, 0]] >= 0]  # the paper's boundary may be crossed anywhere
+
+
+def strictly_gabriel(rings, Theta: NDArray, side: NDArray, vertices: NDArray) -> NDArray[np.bool_]:
+    """(len(vertices),) True where the molecule is convex with distinct corners and strictly Gabriel.
+
+    ``Theta`` (S,) turning angles, ``side`` (S, 2) side vectors w (cos Phi, sin Phi). Such a
+    molecule's Voronoi layout is valid (see ``gabriel_refine``), so ``vertex_molecule`` need
+    not be run; the others (and molecules of < 3 corners) are left False for it.
+    """
+    vertices = np.asarray(vertices, dtype=np.int64)
+    first = rings.offsets[rings.vertex]
+    cum = np.cumsum(side, axis=0)
+    base = np.concatenate([np.zeros((1, 2)), cum])[first]
+    corner = cum - side - base  # corner k = sum of the sides before it in its ring
+    scale = float(rings.lengths.mean())
+    length = np.hypot(side[:, 0], side[:, 1])
+    slot_ok = (length > 1e-6 * scale) & (Theta > 1e-6) & (Theta < np.pi - 1e-6)
+    ok = np.bincount(rings.vertex, weights=~slot_ok, minlength=rings.num_vertices) == 0
+    ok &= np.diff(rings.offsets) >= 3
+    tri = _ring_triples(rings, vertices)
+    k, k1, j = tri.T
+    g = np.einsum("ij,ij->i", corner[k] - corner[j], corner[k1] - corner[j])
+    weak = g <= 1e-6 * length[k] ** 2
+    ok[rings.vertex[k[weak]]] = False
+    return ok[vertices]
 
 
 def _assign_fans(points: NDArray, edges: dict, tags: dict) -> None:

@@ -403,10 +403,17 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
     t = res.x[n:]
     info: dict = {"zero_width_ends": int((t < 1e-9 * scale).sum()), "tuck_ends": int(k)}
     weight = np.concatenate([ell * np.cos(0.5 * theta[:n_int]), np.full(n - n_int, 0.5 * float(ell.mean()))])
-    res2 = linprog(weight, A_ub=G if k else None, b_ub=(h - 0.5 * t) if k else None,
-                   A_eq=A, b_eq=d, bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None))), method="highs")
+    # the Gabriel conditions of a corner next to a side are linear (exact for 3- and 4-gons):
+    # soft rows R y <= r + s, s >= 0 priced far above the area
+    R, r = _adjacent_gabriel_rows(rings, theta, delta, forced)
+    q = R.shape[0]
+    G2 = sp.vstack([sp.hstack([G, sp.csr_matrix((k, q))]), sp.hstack([R, -sp.identity(q, format="csr")])]).tocsr()
+    weight2 = np.concatenate([weight, np.full(q, ADJACENT_PRICE * float(ell.mean()))])
+    res2 = linprog(weight2, A_ub=G2, b_ub=np.concatenate([h - 0.5 * t, r]),
+                   A_eq=sp.hstack([A, sp.csr_matrix((A.shape[0], q))]).tocsr(), b_eq=d,
+                   bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None))) + [(0.0, None)] * q, method="highs")
     wide = res.x[:n]
-    least = res2.x if res2.status == 0 else wide
+    least = res2.x[:n] if res2.status == 0 else wide
     fixed = np.isfinite(hi)
     A_free = A[:, ~fixed].tocsr()
     d_free = d - A[:, fixed] @ hi[fixed]
@@ -440,6 +447,46 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
     residual = float(np.abs(A_all @ y - d_all).max(initial=0.0))
     return y, y[:n_int] + delta, residual, info
 
+
+
+ADJACENT_MARGIN = 0.02
+"""Margin mu of the adjacent-corner Gabriel rows w_a >= (mu - cos Theta) w_b (dimensionless)."""
+ADJACENT_PRICE = 100.0
+"""Price of a unit violation of an adjacent-corner Gabriel row against unit tuck area (per length)."""
+
+
+def _adjacent_gabriel_rows(rings: Rings, theta: NDArray, delta: NDArray, forced: NDArray) -> tuple[sp.csr_matrix, NDArray]:
+    """Rows R y <= r (R (Q, n)): no corner next to a tuck side in that side's diametral disk.
+
+    At corner s (turn Theta_s between side p = s - 1 and side s, widths w_p, w_s) corner
+    s + 1 = c_s + w_s u_s lies outside the disk on side p iff w_s (w_s + w_p cos Theta_s) > 0,
+    and corner p outside the disk on side s iff w_p (w_p + w_s cos Theta_s) > 0: linear for
+    w > 0, w_s >= (mu - cos Theta_s) w_p and w_p >= (mu - cos Theta_s) w_s, kept where
+    mu - cos Theta_s > 0, for molecules of >= 3 corners not forced to a point and sides
+    that are tuck ends (the paper's boundary may be crossed). w_slot = y[var] + off (the
+    delta at an edge's second end).
+    """
+    Theta = turning_angles(rings, theta)
+    p = _prev_slot(rings)
+    size = np.diff(rings.offsets)[rings.vertex]
+    coef = ADJACENT_MARGIN - np.cos(Theta)
+    use = (size >= 3) & ~np.isin(rings.vertex, forced) & (coef > 0)
+    far = (rings.gap_edge >= 0) & (rings.gap_sign < 0)
+    off = np.where(far, delta[np.where(far, rings.gap_var, 0)], 0.0)
+    free = rings.gap_edge < 0
+    rows_a, rows_b, vals, rhs = [], [], [], []
+    # w_s - coef w_p >= 0 (side p is a tuck end), w_p - coef w_s >= 0 (side s is a tuck end)
+    for big, small, keep in ((p, np.arange(len(p)), use & ~free[p]), (np.arange(len(p)), p, use & ~free)):
+        idx = np.flatnonzero(keep)
+        rows_a.append(rings.gap_var[small[idx]])
+        rows_b.append(rings.gap_var[big[idx]])
+        vals.append(coef[idx])
+        rhs.append(off[small[idx]] - coef[idx] * off[big[idx]])
+    a, b, c = np.concatenate(rows_a), np.concatenate(rows_b), np.concatenate(vals)
+    q = len(a)
+    R = sp.csr_matrix((np.concatenate([-np.ones(q), c]), (np.concatenate([np.arange(q)] * 2), np.concatenate([a, b]))),
+                      shape=(q, rings.num_vars))
+    return R, np.concatenate(rhs)
 
 
 def _molecule_corners(rings: Rings, phi: NDArray, delta: NDArray) -> tuple[sp.csr_matrix, sp.csr_matrix, NDArray, NDArray]:
@@ -578,7 +625,7 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
         bounds = np.column_stack([np.concatenate([np.minimum(lo_d, 0.0), np.zeros(q)]),
                                   np.concatenate([np.maximum(hi_d, 0.0), np.full(q, np.inf)])])
         res = linprog(c, A_ub=A_ub, b_ub=g[near], A_eq=A_eq, b_eq=np.zeros(A_loc.shape[0]), bounds=bounds,
-                      method="highs-ipm")  # interior point: 3-4x faster than simplex here
+                      method="highs-ds")  # dual simplex: 2x faster than interior point here (dome 968)
         if res.status != 0:
             break
         trial = y.copy()
@@ -590,8 +637,11 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
                 y, cur = trial, new
             break  # a stationary point of the violation: these tuck angles allow no better
         if new < cur:
+            slow = new > 0.5 * cur
             y, cur = trial, new
             rho = min(2 * rho, L)
+            if slow:
+                break  # progress has slowed: the joint repair of tuck angles and widths goes further
         else:
             rho *= 0.3
             if rho < 1e-6 * L:
@@ -639,6 +689,8 @@ def layout(surface: Surface, *, convex_paper: bool = True, margin: float = 0.05)
         A_all, d_all, _ = closure_system(rings, theta)
         w_res = float(np.abs(A_all @ w - d_all).max(initial=0.0))
         info = {**info, **rinfo, "invalid_molecules": rinfo["repair_after"]}
+    else:
+        info = {**info, "repair_before": 0, "repair_after": 0, "repair_tries": 0}
     ineq = inequality_report(rings, theta, w, w_far)
     return Layout(rings, theta, w, w_far, theta_res, w_res, held, {**ineq, **info})
 
@@ -1028,7 +1080,7 @@ def _output_pattern(loc: _Local, held: tuple[str, ...], k: NDArray, cols_var: ND
 
 
 def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, ...], invalid_at,
-                     reaches: tuple[int, ...] = (1, 2, 3)) -> tuple[NDArray, NDArray, dict]:
+                     reaches: tuple[int, ...] = (1, 2, 3), sweeps: int = 3) -> tuple[NDArray, NDArray, dict]:
     """Tuck angles and widths moved together near every invalid vertex-tucking molecule.
 
     ``invalid_at(theta, y, vertices)`` -> the invalid molecules among ``vertices``. For
@@ -1050,21 +1102,28 @@ def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, 
     bad = list(invalid_at(theta, y, np.arange(rings.num_vertices)))
     before = len(bad)
     tried = 0
-    for v in list(bad):
-        for reach in reaches:
-            loc = _local_problem(rings, np.array([v]), reach, fixed, no_theta)
-            now = invalid_at(theta, y, loc.vertices)
-            if v not in set(now.tolist()):
+    queue = bad
+    for sweep in range(sweeps):  # a later sweep retries what is still invalid (neighbours moved since)
+        if sweep:
+            left = list(invalid_at(theta, y, np.arange(rings.num_vertices)))
+            if not left or len(left) >= len(queue):
                 break
-            tried += 1
-            out = _repair_once(rings, theta, y, loc, held, now)
-            if out is None:
-                continue
-            after = invalid_at(out[0], out[1], loc.vertices)
-            if len(after) < len(now):
-                theta, y = out
-                if v not in set(after.tolist()):
+            queue = left
+        for v in queue:
+            for reach in reaches:
+                loc = _local_problem(rings, np.array([v]), reach, fixed, no_theta)
+                now = invalid_at(theta, y, loc.vertices)
+                if v not in set(now.tolist()):
                     break
+                tried += 1
+                out = _repair_once(rings, theta, y, loc, held, now)
+                if out is None:
+                    continue
+                after = invalid_at(out[0], out[1], loc.vertices)
+                if len(after) < len(now):
+                    theta, y = out
+                    if v not in set(after.tolist()):
+                        break
     if tried:
         C, b = theta_matrix(rings)
         theta = NormalSolver(C).project(theta, b)

@@ -152,14 +152,16 @@ def test_kawasaki_maekawa_at_molecule_vertices(models, name):
 
 
 def test_dome_invalid_molecules_exact_count(models):
-    """The dome's 193 molecules all get a valid crease layout: the 5 that the widths alone
-    could not make valid (4-valent vertices whose two opposite tuck ends sat near 0: a
-    corner inside a side's diametral disk) are repaired by moving the tuck angles too
-    (``layout.repair_molecules``); no fan fallback, Kawasaki and Maekawa at every molecule vertex."""
+    """The dome's 193 molecules all get a valid crease layout from the widths alone: the
+    adjacent-corner Gabriel rows of the least-area LP (``layout._adjacent_gabriel_rows``)
+    keep the 4-valent vertices' short tuck ends wide enough (before them, 5 molecules needed
+    the joint repair of tuck angles and widths); no fan fallback, Kawasaki and Maekawa at
+    every molecule vertex."""
     res = models["dome"]
     rep = res.sheet.report
     assert rep["fallback_molecules"] == 0 and rep["vertex_molecules"] == 193
-    assert res.layout.inequalities["repair_before"] == 5 and res.layout.inequalities["repair_after"] == 0
+    info = res.layout.inequalities
+    assert info["invalid_molecules"] == 0 and info["repair_before"] == 0 and info["repair_tries"] == 0
     mol = set(res.sheet.molecule_vertices.tolist())
     assert not set(checks.kawasaki(res.sheet.cp).failing.tolist()) & mol
     assert not set(checks.maekawa(res.sheet.cp).failing.tolist()) & mol
