@@ -351,6 +351,7 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
 
     best = None
     seen: set = set()
+    pending: list = []
 
     def consider(k: int, z: NDArray, err: NDArray, bend: bool) -> bool:
         """Check trial k (points in front, crossings); keep it if best; True when it is behind, exact, apart."""
@@ -410,9 +411,11 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
                 seen.add(shape)
                 if consider(k, z, err, bend):
                     return best[1]
-        for k in np.argsort(err)[:4]:
-            if err[k] > EXACT:
-                consider(k, z, err, bend)
+        # the closest inexact trials, checked only if nothing exact and behind turns up
+        pending += [(float(err[k]), z[k].copy(), bend) for k in np.argsort(err)[:4] if err[k] > EXACT]
+    if best is None or best[0][:2] != (0, False):
+        for e, zk, bend in sorted(pending, key=lambda item: item[0])[:4]:
+            consider(0, zk[None], np.array([e]), bend)
     return best[1]
 
 
