@@ -13,8 +13,10 @@ DXF + CSV, previews), with sheet use and sheet count beside their aims: sheet us
 bound the spacing sets: a part needs its outline grown by half the spacing (and
 half the kerf) all round, so no packing uses a sheet better than part area /
 grown area x usable share of the sheet, and no packing needs fewer sheets than
-the grown area over the usable area. The same parts with 1 mm spacing show
-what the lattice does where that bound allows the aim.
+the grown area over the usable area; per sheet, the share of the usable area
+the grown footprints cover, beside the share that the bound's fewest sheets
+would need on each (the reference square counted). The same parts with 1 mm
+spacing show what the lattice does where that bound allows the aim.
 
 Workload 3: 1,000 random convex polygons (3 to 6 sides, 20 to 45 mm), nesting
 only: the hard case for the nester (no two shapes alike, no lattice helps).
@@ -93,6 +95,22 @@ def _bound(parts, spacing: float, kerf: float, margin: float) -> tuple[float, in
     return area / grown * usable / (SHEET[0] * SHEET[1]), math.ceil(grown / usable)
 
 
+def _coverage(layout) -> tuple[list[float], int, float]:
+    """(per sheet, fewest sheets, cover they need): usable area covered by footprints grown by half the spacing.
+
+    Everything on the sheets counts (the reference square too); the fewest
+    sheets is the bound's, so the second figure is the average cover that
+    holding everything on them would take.
+    """
+    half = layout.spacing / 2
+    usable = (SHEET[0] - 2 * layout.margin + 2 * half) * (SHEET[1] - 2 * layout.margin + 2 * half)
+    cover = np.zeros(len(layout.sheets))
+    for item, pl in zip(layout.items, layout.placements):
+        cover[pl.sheet] += item.footprint.buffer(half, join_style="mitre", mitre_limit=10.0).area
+    least = math.ceil(cover.sum() / usable)
+    return list(cover / usable), least, cover.sum() / (least * usable)
+
+
 def _uses(layout) -> tuple[float, float, str]:
     use = [s.utilisation for s in layout.sheets]
     overall = sum(p.area for p in layout.parts) / (len(use) * SHEET[0] * SHEET[1])
@@ -134,6 +152,9 @@ def phases_job(tmp: Path) -> None:
           f"aim {AIM_USE:.0%} ({_ratio(full, AIM_USE)}), before {BEFORE_USE:.0%}")
     print(f"  bound at {layout.spacing:g} mm spacing, {layout.kerf:g} mm kerf: sheet use <= {best_use:.1%}, "
           f">= {least} sheets; full sheets reach {full / best_use:.0%} of that bound")
+    cover, least, need = _coverage(layout)
+    print(f"  usable area covered by the grown footprints: {' '.join(f'{c:.1%}' for c in cover)}; "
+          f"{least} sheets would need {need:.1%} on each (reference square included)")
     c0, t0 = _cpu_self(), time.perf_counter()
     tight = layout_parts(parts, material, SHEET, crease_pattern=cp, spacing=1.0)
     dt, dc = time.perf_counter() - t0, _cpu_self() - c0
