@@ -366,14 +366,15 @@ class Nester:
         return self._commit(index, len(self.sheets) - 1, state, *best)
 
     def place_classes(
-        self, footprints: Sequence[shapely.Polygon], groups: Sequence[tuple["Congruence", Sequence[int]]]
+        self, footprints: Sequence[shapely.Polygon], groups: Sequence[tuple[object, Sequence[int]]]
     ) -> dict[int, Placement]:
         """Place classes of congruent footprints as lattices of units (see :mod:`cutfiles.lattice`).
 
         Sheet by sheet (those already used first, then new ones), the lattice of
-        any class, at any anchor in any free component, that puts the most part
-        area on the sheet clear of everything there (checked exactly) is placed,
-        and again, until no unit of any class fits; then the next sheet. So the
+        any class, at any anchor in any free component, that scores most (part
+        area, weighted by :class:`_ClassPlan`) clear of everything on the sheet
+        (checked exactly) is placed, and again, until no unit of any class fits
+        (the first move by look-ahead, :meth:`_fill_sheet`); then the next sheet. So the
         strips a lattice leaves (row ends, the last rows) take units of other
         orientations or other classes. ``groups`` pairs each class (a
         :class:`cutfiles.lattice.Congruence`, mapping its representative onto
