@@ -15,9 +15,10 @@ the tuck ends A (the axis ends): a spherical tree about x_i with fixed arc lengt
 over-determined by one per trivalent tree when the tuck ends stay in their proxies. The
 freedom comes from the tuck ends: each end may bend along a crease pair (corner P_i to a
 point b of the axis, and its mirror Q_i to b; Kawasaki holds at b by symmetry), turning the
-end triangle (x_i, A, b) about the line x_i b. Per molecule a small least-squares solve
-(Levenberg-Marquardt, analytic Jacobian, a batch of starts at once) over the ridge nodes, the
-bend angles and where the bends meet the axis, without bends first, then with. The
+end triangle (x_i, A, b) about the line x_i b. Per molecule a small least-squares problem
+over the ridge nodes, the bend angles and where the bends meet the axis, without bends first,
+then with; the trials of all the molecules of one size are solved at once (batched
+Levenberg-Marquardt, analytic Jacobian: :func:`fold_molecules`). The
 molecules are independent (the edge tucks stay on their bisecting proxies), and the bend
 creases exist only where a bend is used: :func:`fold_sheet` returns the sheet with them.
 
@@ -39,8 +40,8 @@ form on to thick panels (``fabkit panels``, ``fabkit cut``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from itertools import pairwise
+from dataclasses import dataclass, field
+from itertools import pairwise, product
 
 import numpy as np
 from numpy.typing import NDArray
@@ -111,12 +112,6 @@ def _cross3(a: NDArray, b: NDArray) -> NDArray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
-def _rotate(v: NDArray, axis: NDArray, angle: NDArray) -> NDArray:
-    """Rodrigues: rows of ``v`` (K, 3) turned by ``angle`` (K,) about unit ``axis`` (K, 3)."""
-    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
-    return v * c + np.cross(axis, v) * s + axis * np.einsum("ij,ij->i", axis, v)[:, None] * (1 - c)
 
 
 @dataclass(frozen=True)
@@ -224,17 +219,23 @@ def _share(t: NDArray) -> NDArray:
     return lo + (hi - lo) * 0.5 * (1.0 + np.sin(t))
 
 
-def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int = 15):
-    """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z)`` (K, n) -> residuals (K, m),
-    Jacobians (K, m, n). Yields the trials (K, n) and their residuals (K, m) every ``every``
-    iterations and at the end (the caller may stop early). Each trial keeps its own damping; a
-    trial stops moving once its residuals are all within ``tol``, or once it stalls (its sum of
-    squares fell by less than 1e-3 of itself over ``every`` iterations)."""
-    r, J = fun_jac(z)
+def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int = 8,
+                frozen: NDArray | None = None):
+    """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z, idx)`` -> residuals (k, m)
+    and Jacobians (k, m, n) of the trials ``idx`` (k,) at their unknowns ``z`` (k, n). Yields
+    the trials (K, n) and their residuals (K, m) every ``every`` iterations and at the end. Each
+    trial keeps its own damping; a trial stops moving once its residuals are all within ``tol``,
+    once it stalls (its sum of squares fell by less than 1e-3 of itself over ``every``
+    iterations), or once the caller sets it in ``frozen`` (K,) bool."""
+    everyone = np.arange(len(z))
+    r, J = fun_jac(z, everyone)
+    if z.shape[1] == 0:
+        yield z, r
+        return
+    frozen = np.zeros(len(z), dtype=bool) if frozen is None else frozen
     cost = np.einsum("km,km->k", r, r)
     lam = np.full(len(z), 1e-3)
-    n = z.shape[1]
-    eye = np.eye(n)
+    eye = np.eye(z.shape[1])
     stalled = np.zeros(len(z), dtype=bool)
     cost_then = cost.copy()
     for it in range(iterations):
@@ -242,24 +243,22 @@ def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int 
             # a trial whose cost fell by less than a thousandth over the last ``every`` steps stalls
             stalled |= cost > (1 - 1e-3) * cost_then
             cost_then = cost.copy()
-        live = (np.abs(r).max(axis=1) > tol) & (lam < 1e12) & ~stalled
+            yield z, r
+        live = (np.abs(r).max(axis=1, initial=0.0) > tol) & (lam < 1e12) & ~stalled & ~frozen
         if not live.any():
             break
-        if it and it % every == 0:
-            yield z, r
-        every_live = bool(live.all())
-        Jl = J if every_live else J[live]
+        idx = np.flatnonzero(live)
+        Jl = J[idx]
         Jt = Jl.transpose(0, 2, 1)
         JtJ = Jt @ Jl
-        grad = (Jt @ (r if every_live else r[live])[..., None])[..., 0]
+        grad = (Jt @ r[idx][..., None])[..., 0]
         diag = np.einsum("kii->ki", JtJ)
-        A = JtJ + lam[live, None, None] * (diag[:, :, None] * eye + 1e-9 * eye)
+        A = JtJ + lam[idx, None, None] * (diag[:, :, None] * eye + 1e-9 * eye)
         step = -np.linalg.solve(A, grad[..., None])[..., 0]
-        trial = (z if every_live else z[live]) + step
-        r_new, J_new = fun_jac(trial)
+        trial = z[idx] + step
+        r_new, J_new = fun_jac(trial, idx)
         cost_new = np.einsum("km,km->k", r_new, r_new)
-        better = cost_new < cost[live]
-        idx = np.flatnonzero(live)
+        better = cost_new < cost[idx]
         ok = idx[better]
         z[ok], r[ok], J[ok], cost[ok] = trial[better], r_new[better], J_new[better], cost_new[better]
         lam[ok] = np.maximum(lam[ok] / 3.0, 1e-12)
@@ -267,31 +266,71 @@ def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int 
     yield z, r
 
 
-def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
-                  scale: float, start_dir, front, *, restarts: int = 48, seed: int = 0,
-                  iterations: int = 60, star: NDArray | None = None) -> MoleculeFold:
-    """Fold one molecule (its CP faces ``faces``) with corners at ``X``: the ridge nodes and, where
-    needed, the bend angles of its tuck ends, by batched Levenberg-Marquardt over many starts.
+@dataclass
+class _Molecule:
+    """One vertex-tucking molecule's least-squares problem and its search (see :func:`fold_molecules`).
 
-    ``start_dir(points)`` gives a first direction (K, 3) of every inner point from X;
-    ``front(points, positions)`` counts the points in front of the vertex's star, ``star`` (T, 3, 3)
-    the surface's triangles at the vertex (crossings of the molecule and its tuck ends with them
-    and with each other count as in front: :func:`_local_crossings`). Without bends first (the
-    tuck ends stay in their proxies: the first start and three nudged ones); then with bends,
-    ``restarts`` starts at once (the first direction, then perturbed ones with random bends).
-    The best candidate has the fewest points in front and crossings (none: behind), then is
-    exact (error <= EXACT), then the fewest tuck crossings and the smallest bends.
+    ``pairs`` (P, 2) CP vertex pairs of its pieces' sides that move (an inner point or a tuck end
+    at one end at least), ``rest`` (P,) their flat lengths, ``kind`` (P, 2) 0 corner (at X) /
+    1 inner point / 2 tuck end, ``slot`` (P, 2) the point's index among its kind; ``A0`` (L, 3)
+    tuck ends from X, ``run`` (L, 3) from each to its axis's far end; ``radius`` (n_in,) flat
+    distance of every inner point from its nearest corner, ``first`` (n_in, 3) first directions.
     """
+
+    faces: list
+    role: NDArray
+    X: NDArray
+    inner: NDArray
+    leaves: NDArray
+    ends_k: NDArray
+    pairs: NDArray
+    rest: NDArray
+    kind: NDArray
+    slot: NDArray
+    A0: NDArray
+    run: NDArray
+    radius: NDArray
+    first: NDArray
+    apart: float
+    rng: np.random.Generator
+    front: object
+    star: NDArray | None
+    best: tuple | None = None
+    seen: set = field(default_factory=set)
+    pending: list = field(default_factory=list)
+    hidden_since: int | None = None
+
+    @property
+    def done(self) -> bool:
+        """An exact fold behind the surface is found (more trials could only lower its crossings)."""
+        return self.best is not None and self.best[0][:2] == (0, False)
+
+    def starts(self, count: int, spread: float, bend: bool, scale: float) -> NDArray:
+        """Starting trials (count, unknowns): the first directions (row 0), then perturbed ones;
+        with bends, random bend angles and places (row 0: a small bend near the axis's middle)."""
+        dirs = self.first[None] + spread * self.rng.standard_normal((count, *self.first.shape))
+        dirs[0] = self.first
+        dirs /= np.maximum(np.linalg.norm(dirs, axis=2, keepdims=True), 1e-300)
+        z = (self.radius[None, :, None] * dirs / scale).reshape(count, -1)
+        if not bend:
+            return z
+        n_end = len(self.leaves)
+        g0 = self.rng.uniform(-np.pi, np.pi, (count, n_end))
+        t0 = self.rng.uniform(-np.pi / 2, np.pi / 2, (count, n_end))
+        g0[0], t0[0] = 1e-3, np.arcsin(2 * (BEND_AT[1] - 0.05 - BEND_AT[0]) / (BEND_AT[1] - BEND_AT[0]) - 1)
+        return np.concatenate([z, g0, t0], axis=1)
+
+
+def _setup_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
+                    start_dir, front, star, seed: int) -> _Molecule:
+    """The least-squares problem of one molecule (see :class:`_Molecule`)."""
     pairs, rest, inner, leaves, ends_k = _molecule_problem(faces, role, ends_of, flat)
-    n_in, n_end = len(inner), len(leaves)
     index = {int(p): k for k, p in enumerate(inner)}
     leaf_index = {int(p): k for k, p in enumerate(leaves)}
     corner_pts = np.unique([v for f in faces for v in f if role[v] == "corner"])
     radius = np.array([np.min(np.linalg.norm(flat[corner_pts] - flat[p], axis=1)) if len(corner_pts) else 0.0
                        for p in inner])
-    A0 = ends.start[ends_k] - X
-    run = ends.far_pos[ends_k] - ends.start[ends_k]
-    kind = np.zeros(pairs.shape, dtype=np.int64)  # 0 fixed corner, 1 inner, 2 leaf
+    kind = np.zeros(pairs.shape, dtype=np.int64)
     slot = np.zeros(pairs.shape, dtype=np.int64)
     for r in range(len(pairs)):
         for c in range(2):
@@ -302,121 +341,186 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
                 kind[r, c], slot[r, c] = 2, leaf_index[p]
     live = (kind > 0).any(axis=1)
     apart = 1.0 if (rest[~live] > 0).any() else 0.0  # two corners of one piece, both at X: relative error 1
-    pairs, rest, kind, slot = pairs[live], rest[live], kind[live], slot[live]
-    row_of = np.where(kind == 1, slot, np.where(kind == 2, n_in + slot, n_in + n_end))
-    rows = np.arange(len(pairs))
-
-    def fun_jac(z: NDArray, bend: bool) -> tuple[NDArray, NDArray]:
-        """Residuals (K, P): side-length errors over ``scale``; Jacobians (K, P, n)."""
-        K = len(z)
-        q = scale * z[:, : 3 * n_in].reshape(K, n_in, 3)
-        if bend:
-            g, t = z[:, 3 * n_in: 3 * n_in + n_end], z[:, 3 * n_in + n_end:]
-            leaf, d_g, d_s = _leaf_frames(A0, run, g, t)
-        else:
-            leaf = np.broadcast_to(A0, (K, n_end, 3))
-        table = np.concatenate([q, leaf, np.zeros((K, 1, 3))], axis=1)
-        d = table[:, row_of[:, 1]] - table[:, row_of[:, 0]]
-        length = np.linalg.norm(d, axis=2)
-        u = d / np.maximum(length, 1e-300)[..., None]
-        J = np.zeros((K, len(pairs), z.shape[1]))
-        for c, sign in ((0, -1.0), (1, 1.0)):
-            m = kind[:, c] == 1
-            for a in range(3):
-                J[:, rows[m], 3 * slot[m, c] + a] += sign * u[:, m, a]
-            m = kind[:, c] == 2
-            if bend and m.any():
-                k = slot[m, c]
-                J[:, rows[m], 3 * n_in + k] += sign * np.einsum("kpi,kpi->kp", u[:, m], d_g[:, k]) / scale
-                J[:, rows[m], 3 * n_in + n_end + k] += sign * np.einsum("kpi,kpi->kp", u[:, m], d_s[:, k]) / scale
-        return (length - rest) / scale, J
-
     rng = np.random.default_rng(seed)
-    first = start_dir(inner) if n_in else np.zeros((0, 3))
+    first = start_dir(inner) if len(inner) else np.zeros((0, 3))
     # a symmetric start (the grid's square molecule) is a critical point: nudge it
     first = first + 1e-3 * rng.standard_normal(first.shape)
+    return _Molecule(faces, role, X, inner, leaves, ends_k, pairs[live], rest[live], kind[live], slot[live],
+                     ends.start[ends_k] - X, ends.far_pos[ends_k] - ends.start[ends_k], radius, first, apart, rng,
+                     front, star)
 
-    def starts(count: int, spread: float) -> NDArray:
-        dirs = first[None] + spread * rng.standard_normal((count, *first.shape))
-        dirs[0] = first
-        dirs /= np.maximum(np.linalg.norm(dirs, axis=2, keepdims=True), 1e-300)
-        return (radius[None, :, None] * dirs / scale).reshape(count, -1)
 
-    def bent_starts(count: int) -> NDArray:
-        z = starts(count, 0.6)
-        g0 = rng.uniform(-np.pi, np.pi, (count, n_end))
-        t0 = rng.uniform(-np.pi / 2, np.pi / 2, (count, n_end))
-        g0[0], t0[0] = 1e-3, np.arcsin(2 * (BEND_AT[1] - 0.05 - BEND_AT[0]) / (BEND_AT[1] - BEND_AT[0]) - 1)
-        return np.concatenate([z, g0, t0], axis=1)
+def _consider(mol: _Molecule, zk: NDArray, e: float, bend: bool, ends: TuckEnds, scale: float) -> bool:
+    """Check one trial ``zk`` (the molecule's own unknowns) of relative error ``e``: points in front,
+    crossings; keep it if best. True when it is behind, exact and crossing-free."""
+    n_in, n_end = len(mol.inner), len(mol.leaves)
+    X = mol.X
+    q = X + scale * zk[: 3 * n_in].reshape(-1, 3)
+    if bend:
+        g, t = zk[3 * n_in: 3 * n_in + n_end], zk[3 * n_in + n_end:]
+        leaf, share = _leaf_frames(mol.A0, mol.run, g[None], t[None])[0][0] + X, _share(t)
+        g = np.mod(g + np.pi, 2 * np.pi) - np.pi
+        g = np.where(np.abs(g) > 1e-12, g, 0.0)
+    else:
+        leaf, share, g = mol.A0 + X, np.zeros(n_end), np.zeros(n_end)
+    pts, pos = np.concatenate([mol.inner, mol.leaves]), np.concatenate([q, leaf])
+    through, crossing = _local_crossings(mol.faces, mol.role, X, mol.inner, q, mol.leaves, leaf, ends, mol.ends_k,
+                                         share if bend else None, mol.star)
+    n_front = int(mol.front(pts, pos)) + through
+    # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
+    # then the fewest tuck crossings, then the smallest bends
+    key = (n_front, e > EXACT, crossing, e if e > EXACT else float(np.abs(g).sum()))
+    if mol.best is None or key < mol.best[0]:
+        mol.best = (key, MoleculeFold(pts, pos, mol.ends_k, g, share, e, n_front))
+    return e <= EXACT and n_front == 0 and crossing == 0
 
-    best = None
-    seen: set = set()
-    pending: list = []
 
-    def consider(k: int, z: NDArray, err: NDArray, bend: bool) -> bool:
-        """Check trial k (points in front, crossings); keep it if best; True when it is behind, exact, apart."""
-        nonlocal best
-        zk = z[k]
-        q = X + scale * zk[: 3 * n_in].reshape(-1, 3)
+def _joint_problem(mols: list, trials: list, bend: bool, scale: float):
+    """Every molecule's trials in one padded batch. Returns the starts (B, n), the owner molecule
+    (B,) of every trial, the columns of every molecule's own unknowns, the flat side lengths
+    (B, P) (0 on padding) and ``fun_jac(z, idx)``: residuals (K, P) of the trials ``idx`` (K,)
+    (side-length errors over ``scale``, 0 on padding) and their Jacobians (K, P, n)."""
+    N = max(len(m.inner) for m in mols)
+    L = max(len(m.leaves) for m in mols)
+    P = max(len(m.rest) for m in mols)
+    n = 3 * N + (2 * L if bend else 0)
+    B = sum(len(t) for t in trials)
+    z = np.zeros((B, n))
+    owner = np.repeat(np.arange(len(mols)), [len(t) for t in trials])
+    row_of = np.full((B, P, 2), N + L, dtype=np.int64)  # table rows: inner points, tuck ends, X
+    kind = np.zeros((B, P, 2), dtype=np.int64)
+    slot = np.zeros((B, P, 2), dtype=np.int64)
+    rest = np.zeros((B, P))
+    A0 = np.zeros((B, L, 3))
+    run = np.zeros((B, L, 3))
+    cols = []
+    start = 0
+    for m, t in zip(mols, trials):
+        n_in, n_end, p = len(m.inner), len(m.leaves), len(m.rest)
+        own = np.concatenate([np.arange(3 * n_in)] + ([3 * N + np.arange(n_end), 3 * N + L + np.arange(n_end)]
+                                                       if bend else []))
+        cols.append(own)
+        b = slice(start, start + len(t))
+        z[b, own] = t
+        kind[b, :p], slot[b, :p], rest[b, :p] = m.kind, m.slot, m.rest
+        row_of[b, :p] = np.where(m.kind == 1, m.slot, np.where(m.kind == 2, N + m.slot, N + L))
+        A0[b, :n_end], run[b, :n_end] = m.A0, m.run
+        start += len(t)
+
+    def fun_jac(zz: NDArray, idx: NDArray) -> tuple[NDArray, NDArray]:
+        K = len(zz)
+        q = scale * zz[:, : 3 * N].reshape(K, N, 3)
         if bend:
-            g, t = zk[3 * n_in: 3 * n_in + n_end], zk[3 * n_in + n_end:]
-            leaf, share = _leaf_frames(A0, run, g[None], t[None])[0][0] + X, _share(t)
-            g = np.mod(g + np.pi, 2 * np.pi) - np.pi
-            g = np.where(np.abs(g) > 1e-12, g, 0.0)
+            leaf, d_g, d_s = _leaf_frames(A0[idx], run[idx], zz[:, 3 * N: 3 * N + L], zz[:, 3 * N + L:])
         else:
-            leaf, share, g = A0 + X, np.zeros(n_end), np.zeros(n_end)
-        pts, pos = np.concatenate([inner, leaves]), np.concatenate([q, leaf])
-        through, crossing = _local_crossings(faces, role, X, inner, q, leaves, leaf, ends, ends_k,
-                                             share if bend else None, star)
-        n_front = int(front(pts, pos)) + through
-        e = float(err[k])
-        # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
-        # then the fewest tuck crossings, then the smallest bends
-        key = (n_front, e > EXACT, crossing, e if e > EXACT else float(np.abs(g).sum()))
-        if best is None or key < best[0]:
-            best = (key, MoleculeFold(pts, pos, ends_k, g, share, e, n_front))
-        return e <= EXACT and n_front == 0 and crossing == 0
+            leaf = A0[idx]
+        table = np.concatenate([q, leaf, np.zeros((K, 1, 3))], axis=1)
+        ro = row_of[idx]
+        d = np.take_along_axis(table, ro[:, :, 1, None], axis=1) - np.take_along_axis(table, ro[:, :, 0, None], axis=1)
+        length = np.sqrt(np.einsum("kpi,kpi->kp", d, d))
+        u = d / np.maximum(length, 1e-300)[..., None]
+        J = np.zeros((K, P, n))
+        kd, sl = kind[idx], slot[idx]
+        for c, sign in ((0, -1.0), (1, 1.0)):
+            bi, ri = np.nonzero(kd[:, :, c] == 1)
+            s3 = 3 * sl[bi, ri, c]
+            for a in range(3):
+                J[bi, ri, s3 + a] += sign * u[bi, ri, a]
+            if bend:
+                bi, ri = np.nonzero(kd[:, :, c] == 2)
+                lf = sl[bi, ri, c]
+                J[bi, ri, 3 * N + lf] += sign * np.einsum("pi,pi->p", u[bi, ri], d_g[bi, lf]) / scale
+                J[bi, ri, 3 * N + L + lf] += sign * np.einsum("pi,pi->p", u[bi, ri], d_s[bi, lf]) / scale
+        return (length - rest[idx]) / scale, J
 
-    # unbent (four nudged starts), then bent, then bent again from four times as many starts for longer
-    plan = [(False, starts(4, 0.05), iterations // 3)]
-    if n_end:
-        plan += [(True, bent_starts(max(restarts, 1)), iterations),
-                 (True, bent_starts(4 * max(restarts, 1)), 3 * iterations)]
-    for run_no, (bend, z0, its) in enumerate(plan):
-        if run_no == 2 and best is not None and best[0][:2] == (0, False):
-            break  # exact and behind already: more starts only for fewer tuck crossings
-        if not (len(pairs) and z0.shape[1]):
-            steps = iter([(z0, np.zeros((len(z0), len(pairs))))])
-        else:
-            steps = _batched_lm(lambda z_, b=bend: fun_jac(z_, b), z0.copy(), iterations=its, tol=1e-13)
-        z = err = None
-        hidden_since = None  # yields since an exact fold behind was found (then one more for fewer crossings)
-        for z, res in steps:
-            if best is not None and best[0][:2] == (0, False):
-                hidden_since = 0 if hidden_since is None else hidden_since + 1
-                if hidden_since >= 1:
-                    break
+    return z, owner, cols, rest, fun_jac
+
+
+def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 48,
+                   iterations: int = 60) -> list:
+    """Fold every molecule of ``mols`` (see :class:`_Molecule`): the ridge nodes and, where needed,
+    the bend angles of its tuck ends, by one Levenberg-Marquardt run over the trials of all the
+    molecules at once (:func:`_batched_lm`), in three stages: without bends (the tuck ends stay in
+    their proxies: the first start and three nudged ones); with bends, ``restarts`` starts each
+    (the first directions, then perturbed ones with random bends); for the molecules still without
+    an exact fold behind, four times as many starts for three times as long. Every few steps the
+    molecules' exact trials are checked (:func:`_consider`); a molecule stops with its first
+    exact, behind, crossing-free trial, or one check after its first exact one behind. The best
+    has the fewest points in front and crossings, then is exact (error <= EXACT), then the
+    fewest tuck crossings and the smallest bends; the closest inexact trials are checked only
+    where nothing exact and behind turned up. Returns a :class:`MoleculeFold` per molecule."""
+    stages = [(False, 4, 0.05, max(iterations // 3, 1), lambda m: True),
+              (True, max(restarts, 1), 0.6, iterations, lambda m: len(m.leaves) > 0 and not m.done),
+              (True, 4 * max(restarts, 1), 0.6, 3 * iterations, lambda m: len(m.leaves) > 0 and not m.done)]
+    buckets: dict = {}  # molecules of one size share a batch (padding a batch to its largest costs memory)
+    for m in mols:
+        buckets.setdefault((len(m.inner), len(m.leaves)), []).append(m)
+    for (bend, count, spread, its, wanted), same_size in product(stages, buckets.values()):
+        group = [m for m in same_size if wanted(m)]
+        if not group:
+            continue
+        trials = [m.starts(count, spread, bend, scale) for m in group]
+        z0, owner, cols, rest, fun_jac = _joint_problem(group, trials, bend, scale)
+        frozen = np.zeros(len(z0), dtype=bool)
+        rows_of = [np.flatnonzero(owner == k) for k in range(len(group))]
+        for m in group:
+            m.hidden_since = None
+        z = res = None
+        for z, res in _batched_lm(fun_jac, z0, iterations=its, tol=1e-13, frozen=frozen):
             # side-length errors relative to the flat sides (the measure of piece_errors)
-            err = np.maximum(np.abs(res * (scale / np.maximum(rest, 1e-300))).max(axis=1, initial=0.0), apart)
-            # the exact trials not yet checked, smallest bends first
-            g_sum = np.abs(np.mod(z[:, 3 * n_in: 3 * n_in + n_end] + np.pi, 2 * np.pi) - np.pi).sum(axis=1) \
-                if bend else np.zeros(len(z))
-            fresh = [k for k in np.flatnonzero(err <= EXACT) if (run_no, k) not in seen]
-            for k in sorted(fresh, key=lambda k: g_sum[k])[:8]:
-                seen.add((run_no, k))
-                # many starts end in the same fold: check each fold (its ridge nodes to 1e-6) once
-                shape = tuple(np.round(z[k, : 3 * n_in], 6)) + (bend,)
-                if shape in seen:
+            err = np.abs(res * (scale / np.maximum(rest, 1e-300))).max(axis=1, initial=0.0)
+            for k, m in enumerate(group):
+                rows = rows_of[k]
+                if frozen[rows[0]]:
                     continue
-                seen.add(shape)
-                if consider(k, z, err, bend):
-                    return best[1]
-        # the closest inexact trials, checked only if nothing exact and behind turns up
-        pending += [(float(err[k]), z[k].copy(), bend) for k in np.argsort(err)[:4] if err[k] > EXACT]
-    if best is None or best[0][:2] != (0, False):
-        for e, zk, bend in sorted(pending, key=lambda item: item[0])[:4]:
-            consider(0, zk[None], np.array([e]), bend)
-    return best[1]
+                if m.done:
+                    m.hidden_since = 0 if m.hidden_since is None else m.hidden_since + 1
+                    if m.hidden_since >= 1:
+                        frozen[rows] = True
+                        continue
+                e = np.maximum(err[rows], m.apart)
+                own = z[np.ix_(rows, cols[k])]
+                n_in, n_end = len(m.inner), len(m.leaves)
+                g_sum = np.abs(np.mod(own[:, 3 * n_in: 3 * n_in + n_end] + np.pi, 2 * np.pi) - np.pi).sum(axis=1) \
+                    if bend else np.zeros(len(rows))
+                fresh = [j for j in np.flatnonzero(e <= EXACT) if (bend, count, j) not in m.seen]
+                for j in sorted(fresh, key=lambda j: g_sum[j])[:8]:
+                    m.seen.add((bend, count, j))
+                    # many starts end in the same fold: check each fold (its ridge nodes to 1e-6) once
+                    shape = tuple(np.round(own[j, : 3 * n_in], 6)) + (bend,)
+                    if shape in m.seen:
+                        continue
+                    m.seen.add(shape)
+                    if _consider(m, own[j], float(e[j]), bend, ends, scale):
+                        frozen[rows] = True
+                        break
+        err = np.abs(res * (scale / np.maximum(rest, 1e-300))).max(axis=1, initial=0.0)
+        for k, m in enumerate(group):
+            rows = rows_of[k]
+            e = np.maximum(err[rows], m.apart)
+            own = z[np.ix_(rows, cols[k])]
+            m.pending += [(float(e[j]), own[j].copy(), bend) for j in np.argsort(e)[:4] if e[j] > EXACT]
+    out = []
+    for m in mols:
+        if not m.done:
+            for e, zk, bend in sorted(m.pending, key=lambda item: item[0])[:4]:
+                _consider(m, zk, e, bend, ends, scale)
+        out.append(m.best[1])
+    return out
+
+
+def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
+                  scale: float, start_dir, front, *, restarts: int = 48, seed: int = 0,
+                  iterations: int = 60, star: NDArray | None = None) -> MoleculeFold:
+    """Fold one molecule (its CP faces ``faces``) with corners at ``X`` (:func:`fold_molecules`).
+
+    ``start_dir(points)`` gives a first direction (K, 3) of every inner point from X;
+    ``front(points, positions)`` counts the points in front of the vertex's star, ``star`` (T, 3, 3)
+    the surface's triangles at the vertex (crossings of the molecule and its tuck ends with them
+    and with each other count as in front: :func:`_local_crossings`).
+    """
+    mol = _setup_molecule(faces, role, flat, X, ends, ends_of, start_dir, front, star, seed)
+    return fold_molecules([mol], ends, scale, restarts=restarts, iterations=iterations)[0]
 
 
 def _local_crossings(faces: list, role: NDArray, X: NDArray, inner: NDArray, q: NDArray, leaves: NDArray,
@@ -523,6 +627,7 @@ def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 4
     errors: dict[int, float] = {}
     fronts: dict[int, int] = {}
     tol = 1e-9 * float(np.ptp(x, axis=0).max())
+    mols: list[_Molecule] = []
     for v, faces in molecules.items():
         X = x[v]
         mine = leaves_of.get(v, [])
@@ -544,8 +649,9 @@ def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 4
                 if len(u) and faces_at[v] else 0
 
         star = x[_fan([surface.faces[f] for f in faces_at[v]])[0]].reshape(-1, 3, 3)
-        mf = fold_molecule(faces, role, flat, X, ends, ends_of, scale, start_dir, front, restarts=restarts, seed=v,
-                           star=star)
+        mols.append(_setup_molecule(faces, role, flat, X, ends, ends_of, start_dir, front, star, v))
+    # all the molecules' trials in one least-squares batch (they are independent)
+    for v, mf in zip(molecules, fold_molecules(mols, ends, scale, restarts=restarts)):
         pos[mf.points] = mf.positions
         bends[mf.ends] = mf.bends
         shares[mf.ends] = mf.at
@@ -704,17 +810,6 @@ def piece_strain(cp, pos: NDArray, which: NDArray) -> float:
     return float(piece_errors(cp, pos)[np.asarray(which, dtype=bool)].max(initial=0.0))
 
 
-def _inexact_molecules(sheet: Sheet, piece_err: NDArray, scale: float) -> dict:
-    """Vertex molecules with a piece off isometry (relative error > 1e-6), by reason."""
-    bad = np.zeros(0, dtype=np.int64)
-    which = (sheet.faces_kind == KIND_VERTEX) & (piece_err > 1e-6)
-    bad = np.unique(sheet.faces_source[which])
-    fallback = {int(v) for v in sheet.report.get("fallback_at", [])}
-    out = {"fallback": [int(v) for v in bad if int(v) in fallback],
-           "no_closure": [int(v) for v in bad if int(v) not in fallback]}
-    return out
-
-
 def face_copy_error(surface: Surface, sheet: Sheet, pos: NDArray) -> float:
     """Largest distance between a folded face copy's vertex and its surface vertex."""
     worst = 0.0
@@ -743,25 +838,6 @@ def folded_angles(cp, pos: NDArray) -> NDArray:
     ang = np.where(flat, np.where(target != 0, np.sign(target), 1.0) * np.pi, ang)
     out[both] = ang
     return out
-
-
-def _segment_hits(p0: NDArray, p1: NDArray, tri: NDArray, eps: float) -> NDArray:
-    """(S, T) bool: segment s crosses triangle t strictly inside both (Moller-Trumbore); a segment
-    parallel to the triangle's plane (within 1e-9 rad) never crosses it."""
-    d = p1 - p0
-    e1 = tri[:, 1] - tri[:, 0]
-    e2 = tri[:, 2] - tri[:, 0]
-    h = np.cross(d[:, None, :], e2[None, :, :])
-    det = np.einsum("tk,stk->st", e1, h)
-    size = np.linalg.norm(d, axis=1)[:, None] * np.linalg.norm(np.cross(e1, e2), axis=1)[None, :]
-    ok = np.abs(det) > 1e-9 * np.maximum(size, 1e-300)
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = p0[:, None, :] - tri[None, :, 0]
-    u = np.einsum("stk,stk->st", s, h) * inv
-    q = np.cross(s, e1[None, :, :])
-    v = np.einsum("sk,stk->st", d, q) * inv
-    t = np.einsum("tk,stk->st", e2, q) * inv
-    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
 
 
 def _fan(faces) -> NDArray:
