@@ -86,8 +86,8 @@ _QUAD_SEGS = 4
 _CHORD = float(np.cos(np.pi / (4 * _QUAD_SEGS)))  # GEOS arcs are chords: radius x this at their middles
 _PARTIAL_LATTICES = 4  # lattices tried (with shifts) on a sheet that is partly used
 _HARD_WEIGHT = 2.0  # a class's parts score (1 / density of its best lattice) ** this, times their area
-_ROWS_LEFT_OFF = 2  # the look-ahead also tries the best first lattice with up to this many top rows left off
-_LOOKAHEAD = 8  # first lattices on a sheet whose greedy completions are compared
+_ROWS_LEFT_OFF = 2  # the look-ahead also tries each first lattice with up to this many top rows left off
+_LOOKAHEAD = 4  # first lattices on a sheet whose greedy completions are compared
 _FREE_SLACK = 1e-6  # mm: a unit touching placed parts has its vertices on the free space's boundary
 _MANY = 16  # trials with more NFPs than this take one union instead of successive differences
 
@@ -415,7 +415,7 @@ class Nester:
     def _fill_sheet(self, sheet_index: int, state: _SheetState, plans: list["_ClassPlan"]):
         """Fill one sheet with lattices: each of the ``_LOOKAHEAD`` best first placements, completed greedily.
 
-        The best is also tried with its top ``_ROWS_LEFT_OFF`` rows (or fewer)
+        Each is also tried with its top ``_ROWS_LEFT_OFF`` rows (or fewer)
         left off: the strip then left may take whole rows of other classes, of
         other heights (Miura plies at 3 mm: 16 rows 21.8 mm high and one 30.4 mm
         high leave 14 mm of a 393 mm sheet, 15 and two leave 5 mm).
@@ -425,8 +425,7 @@ class Nester:
         """
         best = None
         moves = self._best_lattices(state, plans, _LOOKAHEAD)
-        if moves:  # the best with its top rows left off: the strip above may take whole rows of other classes
-            plan, unit, pos = moves[0]
+        for plan, unit, pos in list(moves):  # each with its top rows left off: the strip may take other rows
             ys = np.unique(np.round(pos[:, 1], 6))
             moves += [(plan, unit, pos[np.round(pos[:, 1], 6) <= ys[-1 - drop]])
                       for drop in range(1, min(_ROWS_LEFT_OFF, len(ys) - 1) + 1)]
