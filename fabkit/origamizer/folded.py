@@ -305,9 +305,10 @@ class _Molecule:
         """An exact fold behind the surface is found (more trials could only lower its crossings)."""
         return self.best is not None and self.best[0][:2] == (0, False)
 
-    def starts(self, count: int, spread: float, bend: bool, scale: float) -> NDArray:
-        """Starting trials (count, unknowns): the first directions (row 0), then perturbed ones;
-        with bends, random bend angles and places (row 0: a small bend near the axis's middle)."""
+    def starts(self, count: int, spread: float, bend: bool, scale: float, turn: float = np.pi) -> NDArray:
+        """Starting trials (count, unknowns): the first directions (row 0), then ones perturbed by
+        ``spread``; with bends, random bend angles within +-``turn`` rad and random places (row 0:
+        a small bend near the axis's middle)."""
         dirs = self.first[None] + spread * self.rng.standard_normal((count, *self.first.shape))
         dirs[0] = self.first
         dirs /= np.maximum(np.linalg.norm(dirs, axis=2, keepdims=True), 1e-300)
@@ -315,7 +316,7 @@ class _Molecule:
         if not bend:
             return z
         n_end = len(self.leaves)
-        g0 = self.rng.uniform(-np.pi, np.pi, (count, n_end))
+        g0 = self.rng.uniform(-turn, turn, (count, n_end))
         t0 = self.rng.uniform(-np.pi / 2, np.pi / 2, (count, n_end))
         g0[0], t0[0] = 1e-3, np.arcsin(2 * (BEND_AT[1] - 0.05 - BEND_AT[0]) / (BEND_AT[1] - BEND_AT[0]) - 1)
         return np.concatenate([z, g0, t0], axis=1)
@@ -367,9 +368,10 @@ def _consider(mol: _Molecule, zk: NDArray, e: float, bend: bool, ends: TuckEnds,
     through, crossing = _local_crossings(mol.faces, mol.role, X, mol.inner, q, mol.leaves, leaf, ends, mol.ends_k,
                                          share if bend else None, mol.star)
     n_front = int(mol.front(pts, pos)) + through
-    # hidden first (Origamizer's point: fewest points in front or through a face), then isometric,
-    # then the fewest tuck crossings, then the smallest bends
-    key = (n_front, e > EXACT, crossing, e if e > EXACT else float(np.abs(g).sum()))
+    # hidden first (Origamizer's point: fewest points in front or through a face), then isometric;
+    # among exact folds the fewest tuck crossings, then the smallest bends; among inexact ones the
+    # least stretched
+    key = (n_front, e > EXACT, crossing, float(np.abs(g).sum())) if e <= EXACT else (n_front, True, e)
     if mol.best is None or key < mol.best[0]:
         mol.best = (key, MoleculeFold(pts, pos, mol.ends_k, g, share, e, n_front))
     return e <= EXACT and n_front == 0 and crossing == 0
@@ -442,24 +444,26 @@ def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 
     the bend angles of its tuck ends, by one Levenberg-Marquardt run over the trials of all the
     molecules at once (:func:`_batched_lm`), in three stages: without bends (the tuck ends stay in
     their proxies: the first start and three nudged ones); with bends, ``restarts`` starts each
-    (the first directions, then perturbed ones with random bends); for the molecules still without
-    an exact fold behind, four times as many starts for three times as long. Every few steps the
-    molecules' exact trials are checked (:func:`_consider`); a molecule stops with its first
-    exact, behind, crossing-free trial, or one check after its first exact one behind. The best
-    has the fewest points in front and crossings, then is exact (error <= EXACT), then the
-    fewest tuck crossings and the smallest bends; the closest inexact trials are checked only
-    where nothing exact and behind turned up. Returns a :class:`MoleculeFold` per molecule."""
-    stages = [(False, 4, 0.05, max(iterations // 3, 1), lambda m: True),
-              (True, max(restarts, 1), 0.6, iterations, lambda m: len(m.leaves) > 0 and not m.done),
-              (True, 4 * max(restarts, 1), 0.6, 3 * iterations, lambda m: len(m.leaves) > 0 and not m.done)]
+    (the first directions, then perturbed ones with random bends of up to pi); for the molecules
+    still without an exact fold behind, four times as many starts with bends of up to 1 rad for
+    three times as long (dome: 6 -> 4 molecules left inexact against bends of up to pi). Every
+    few steps the molecules' exact trials are checked (:func:`_consider`); a molecule stops with
+    its first exact, behind, crossing-free trial, or one check after its first exact one behind.
+    The best has the fewest points in front and crossings, then is exact (error <= EXACT), then
+    has the fewest tuck crossings and the smallest bends (an inexact one: the least stretched);
+    the closest inexact trials are checked only where nothing exact and behind turned up.
+    Returns a :class:`MoleculeFold` per molecule."""
+    stages = [(False, 4, 0.05, np.pi, max(iterations // 3, 1), lambda m: True),
+              (True, max(restarts, 1), 0.6, np.pi, iterations, lambda m: len(m.leaves) > 0 and not m.done),
+              (True, 4 * max(restarts, 1), 0.6, 1.0, 3 * iterations, lambda m: len(m.leaves) > 0 and not m.done)]
     buckets: dict = {}  # molecules of one size share a batch (padding a batch to its largest costs memory)
     for m in mols:
         buckets.setdefault((len(m.inner), len(m.leaves)), []).append(m)
-    for (bend, count, spread, its, wanted), same_size in product(stages, buckets.values()):
+    for (bend, count, spread, turn, its, wanted), same_size in product(stages, buckets.values()):
         group = [m for m in same_size if wanted(m)]
         if not group:
             continue
-        trials = [m.starts(count, spread, bend, scale) for m in group]
+        trials = [m.starts(count, spread, bend, scale, turn) for m in group]
         z0, owner, cols, rest, fun_jac = _joint_problem(group, trials, bend, scale)
         frozen = np.zeros(len(z0), dtype=bool)
         rows_of = [np.flatnonzero(owner == k) for k in range(len(group))]
