@@ -299,6 +299,7 @@ class _Molecule:
     seen: set = field(default_factory=set)
     pending: list = field(default_factory=list)
     hidden_since: int | None = None
+    crossing_pairs: dict = field(default_factory=dict)  # _local_crossings' cache
 
     @property
     def done(self) -> bool:
@@ -366,7 +367,7 @@ def _consider(mol: _Molecule, zk: NDArray, e: float, bend: bool, ends: TuckEnds,
         leaf, share, g = mol.A0 + X, np.zeros(n_end), np.zeros(n_end)
     pts, pos = np.concatenate([mol.inner, mol.leaves]), np.concatenate([q, leaf])
     through, crossing = _local_crossings(mol.faces, mol.role, X, mol.inner, q, mol.leaves, leaf, ends, mol.ends_k,
-                                         share if bend else None, mol.star)
+                                         share if bend else None, mol.star, mol.crossing_pairs)
     n_front = int(mol.front(pts, pos)) + through
     # hidden first (Origamizer's point: fewest points in front or through a face), then isometric;
     # among exact folds the fewest tuck crossings, then the smallest bends; among inexact ones the
@@ -529,63 +530,76 @@ def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: T
 
 def _local_crossings(faces: list, role: NDArray, X: NDArray, inner: NDArray, q: NDArray, leaves: NDArray,
                      leaf: NDArray, ends: TuckEnds, ends_k: NDArray, share: NDArray | None,
-                     star: NDArray | None) -> int:
+                     star: NDArray | None, cache: dict | None = None) -> tuple[int, int]:
     """(through a face, crossing a tuck): segments of one molecule's neighbourhood that cross a
     surface face at the vertex (``star``), and that cross one of its tuck triangles strictly (sharing
     no point): the molecule's pieces, its tuck ends (end triangle x_i A b and the rest of the
-    tuck's plane, x_i b x_j and x_j b A_far; unbent: x_i A A_far, x_i A_far x_j). Pairs that this
-    molecule's fold cannot change (unbent tucks, faces) are not counted."""
-    pts: list[NDArray] = [X]
-    ids: dict = {}
-
-    def pid(key, p) -> int:
-        if key not in ids:
-            ids[key] = len(pts)
-            pts.append(p)
-        return ids[key]
-
-    for k, p in enumerate(inner):
-        pid(("cp", int(p)), q[k])
-    for k, p in enumerate(leaves):
-        pid(("cp", int(p)), leaf[k])
-    tris, moves, faces_ = [], [], []  # moves: depends on this molecule's fold; faces_: a surface face
-    for face in faces:
-        tris.append([0 if role[v] == "corner" else ids[("cp", int(v))] for v in face])
-        moves.append(True), faces_.append(False)
+    tuck's plane, x_i b x_j and x_j b A_far; unbent: x_i A A_far, x_i A_far x_j). Pairs of surface
+    faces are not counted. ``cache`` (one per molecule) keeps the pairs to test per pattern of
+    bent ends: only the points move from one candidate to the next."""
+    bent = np.zeros(len(ends_k), dtype=bool) if share is None else np.asarray(share) > 0
+    # points: X, inner points, tuck ends, then per end its far axis end, x_j and bend point, then the star's
+    pts: list[NDArray] = [X, *q, *leaf]
+    slot_of = {int(p): 1 + k for k, p in enumerate(inner)} | {int(p): 1 + len(inner) + k for k, p in enumerate(leaves)}
+    end_rows = []
     for k, e in enumerate(ends_k):
-        a = ids[("cp", int(leaves[k]))]
-        far = pid(("far", int(e)), ends.far_pos[e])
-        xj = pid(("xj", int(e)), ends.far_origin[e])
-        if share is not None and share[k] > 0:
-            b = pid(("bend", int(e)), ends.start[e] + share[k] * (ends.far_pos[e] - ends.start[e]))
-            tris += [[0, a, b], [0, b, xj], [xj, b, far]]
-            moves += [True, True, True]
-            faces_ += [False, False, False]
-        else:
-            tris += [[0, a, far], [0, far, xj]]
-            moves += [True, True]
-            faces_ += [False, False]
+        rows = [len(pts), len(pts) + 1]
+        pts += [ends.far_pos[e], ends.far_origin[e]]
+        if bent[k]:
+            rows.append(len(pts))
+            pts.append(ends.start[e] + share[k] * (ends.far_pos[e] - ends.start[e]))
+        end_rows.append(rows)
+    star_rows = []
     if star is not None:
+        seen: dict = {}
         for t in star:
-            tris.append([0 if np.array_equal(c, X) else pid(("s", *np.round(c, 12)), c) for c in t])
-            moves.append(False), faces_.append(True)
-    T = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
-    M = np.asarray(moves, dtype=bool)
-    on_face = np.asarray(faces_, dtype=bool)
+            row = []
+            for c in t:
+                if np.array_equal(c, X):
+                    row.append(0)
+                    continue
+                key = tuple(np.round(c, 12))
+                if key not in seen:
+                    seen[key] = len(pts)
+                    pts.append(c)
+                row.append(seen[key])
+            star_rows.append(row)
     P = np.asarray(pts)
-    S = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
-    S_moves = np.tile(M, 3)
-    si, ti = np.meshgrid(np.arange(len(S)), np.arange(len(T)), indexing="ij")
-    si, ti = si.ravel(), ti.ravel()
-    share_pt = (S[si][:, :, None] == T[ti][:, None, :]).any(axis=(1, 2))
-    # what the fold of this molecule cannot change (the unbent tucks, the faces) is not counted
-    keep = ~share_pt & (S_moves[si] | M[ti]) & ~np.tile(on_face, 3)[si]
-    si, ti = si[keep], ti[keep]
+    key = tuple(bent.tolist())
+    if cache is None or key not in cache:
+        tris, on_face = [], []
+        for face in faces:
+            tris.append([0 if role[v] == "corner" else slot_of[int(v)] for v in face])
+            on_face.append(False)
+        for k in range(len(ends_k)):
+            a = slot_of[int(leaves[k])]
+            if bent[k]:
+                far, xj, b = end_rows[k]
+                tris += [[0, a, b], [0, b, xj], [xj, b, far]]
+            else:
+                far, xj = end_rows[k]
+                tris += [[0, a, far], [0, far, xj]]
+            on_face += [False] * (3 if bent[k] else 2)
+        tris += star_rows
+        on_face += [True] * len(star_rows)
+        T = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+        face_t = np.asarray(on_face, dtype=bool)
+        S = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+        si, ti = np.meshgrid(np.arange(len(S)), np.arange(len(T)), indexing="ij")
+        si, ti = si.ravel(), ti.ravel()
+        share_pt = (S[si][:, :, None] == T[ti][:, None, :]).any(axis=(1, 2))
+        keep = ~share_pt & ~np.tile(face_t, 3)[si]  # segments of surface faces are not tucks
+        entry = (S, T, si[keep], ti[keep], face_t)
+        if cache is not None:
+            cache[key] = entry
+    else:
+        entry = cache[key]
+    S, T, si, ti, face_t = entry
     if not len(si):
         return 0, 0
     hit = _segment_hits_pairs(P[S[si, 0]], P[S[si, 1]], P[T[ti]], 1e-7)
-    through = {tuple(S[k]) for k in si[hit & on_face[ti]]}
-    return len(through), len({tuple(S[k]) for k in si[hit & ~on_face[ti]]} - through)
+    through = {tuple(S[k]) for k in si[hit & face_t[ti]]}
+    return len(through), len({tuple(S[k]) for k in si[hit & ~face_t[ti]]} - through)
 
 
 @dataclass(frozen=True)
