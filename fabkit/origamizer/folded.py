@@ -1241,6 +1241,9 @@ def surface_panels_note(info: dict) -> str:
                  "fold as drawn, and the tuck depth counts those tucks unchecked")
     if hits:
         warn += f"; WARNING: {hits} tuck penetrations of the surface (see the origamize report)"
+    if int(info.get("tuck_crossings", 0)):
+        warn += (f"; WARNING: {int(info['tuck_crossings'])} tuck segments cross other tucks (the tucks' layers "
+                 "are not resolved: the paper cannot take this form as it stands)")
     return (
         f"origamized fold: panels of its {info['surface_faces']} surface faces only (of {info['sheet_faces']} sheet "
         "faces); the tucks stay flat-folded paper (the hinge layer), each edge tuck in the trim plane of its edge"

@@ -268,7 +268,8 @@ def test_mask_bend_vertices_meet_kawasaki(mask_fold):
 
 def test_inexact_tucks_are_said_so(folds):
     """The cube corner's vertex tuck cannot close behind: the command's summary and the panels'
-    note both say it is not isometric, and the folded form's metadata records where."""
+    note both say it is not isometric, and the folded form's metadata records where; tuck
+    crossings are warned of too."""
     from fabkit.model import Motion
     from fabkit.origamizer.command import fold_summary
     from fabkit.origamizer.folded import FOLD_KEY, surface_panels_note, tuck_metadata
@@ -289,7 +290,9 @@ def test_inexact_tucks_are_said_so(folds):
     assert state_q.crease_pattern.metadata[FOLD_KEY]["isometric"] is True
     motion_q = Motion(state_q.crease_pattern, state_q.vertices_coords[None], state_q.edges_foldAngle[None],
                       np.array([100.0]))
-    assert "WARNING" not in surface_panels_note(surface_panels(motion_q)[1])
+    note_q = surface_panels_note(surface_panels(motion_q)[1])
+    assert "not isometric" not in note_q and "penetrations" not in note_q
+    assert ("cross other tucks" in note_q) == (fs_q.report["tuck_crossings"] > 0)
 
 
 def _brute_force_crossing_pairs(cp, kinds, pos):
