@@ -514,20 +514,6 @@ def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 
     return out
 
 
-def fold_molecule(faces: list, role: NDArray, flat: NDArray, X: NDArray, ends: TuckEnds, ends_of: dict,
-                  scale: float, start_dir, front, *, restarts: int = 48, seed: int = 0,
-                  iterations: int = 60, star: NDArray | None = None) -> MoleculeFold:
-    """Fold one molecule (its CP faces ``faces``) with corners at ``X`` (:func:`fold_molecules`).
-
-    ``start_dir(points)`` gives a first direction (K, 3) of every inner point from X;
-    ``front(points, positions)`` counts the points in front of the vertex's star, ``star`` (T, 3, 3)
-    the surface's triangles at the vertex (crossings of the molecule and its tuck ends with them
-    and with each other count as in front: :func:`_local_crossings`).
-    """
-    mol = _setup_molecule(faces, role, flat, X, ends, ends_of, start_dir, front, star, seed)
-    return fold_molecules([mol], ends, scale, restarts=restarts, iterations=iterations)[0]
-
-
 def _local_crossings(faces: list, role: NDArray, X: NDArray, inner: NDArray, q: NDArray, leaves: NDArray,
                      leaf: NDArray, ends: TuckEnds, ends_k: NDArray, share: NDArray | None,
                      star: NDArray | None, cache: dict | None = None) -> tuple[int, int]:
@@ -614,7 +600,7 @@ class FoldedSheet:
 
 def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 48) -> FoldedSheet:
     """Fold ``sheet`` onto ``surface``: faces exact, edge tucks on bisecting proxies, every
-    vertex-tucking molecule by :func:`fold_molecule` (see the module docstring)."""
+    vertex-tucking molecule by :func:`fold_molecules` (see the module docstring)."""
     he = surface.halfedges()
     cp = sheet.cp
     x = surface.vertices
