@@ -600,6 +600,8 @@ def build_sheet(surface: Surface, lay: Layout) -> Sheet:
 
 
 def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molecule_count) -> Sheet:
+    import scipy.sparse as sp_sparse
+    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     all_pts = np.concatenate([p for p, *_ in pieces])
@@ -608,19 +610,14 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
     # at least twice the CreasePattern's own coincidence tolerance (1e-9 of its extent)
     snap = max(tol, 2e-9 * max(float(np.ptp(all_pts, axis=0).max()), 1.0), 1e-12)
     pairs = tree.query_pairs(snap, output_type="ndarray")
-    parent = np.arange(len(all_pts))
-
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for a, b in pairs:
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(x) for x in range(len(all_pts))])
+    # coincident points merged: each group is named by its least index (connected components)
+    n_pts = len(all_pts)
+    graph = sp_sparse.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])) if len(pairs) else
+                                 (np.zeros(0), (np.zeros(0, int), np.zeros(0, int))), shape=(n_pts, n_pts))
+    _, label = connected_components(graph, directed=False)
+    least = np.full(label.max(initial=-1) + 1, n_pts, dtype=np.int64)
+    np.minimum.at(least, label, np.arange(n_pts))
+    roots = least[label]
     uniq, ids = np.unique(roots, return_inverse=True)
     coords = all_pts[uniq]
     n_v = len(coords)
