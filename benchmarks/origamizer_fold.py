@@ -6,6 +6,7 @@ crossings. Prints each figure beside its aim. Times are wall and process CPU, be
 ``--repeat``.
 
     .venv/bin/python benchmarks/origamizer_fold.py [--models grid,qbert,cube_corner,mask,dome] [--repeat 1]
+        [--untangle 0]
 """
 
 from __future__ import annotations
@@ -32,13 +33,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--models", default="grid,qbert,cube_corner,mask")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--untangle", type=int, default=0, help="fold_sheet's untangle: more starts against tuck crossings")
     args = ap.parse_args()
     for name in args.models.split(","):
         res = origamize(MODELS[name]())
         best = None
         for _ in range(args.repeat):
             t, c = time.perf_counter(), time.process_time()
-            out = fold_sheet(res.surface, res.layout, res.sheet)
+            out = fold_sheet(res.surface, res.layout, res.sheet, untangle=args.untangle)
             wall, cpu = time.perf_counter() - t, time.process_time() - c
             best = (wall, cpu, out) if best is None or wall < best[0] else best
         wall, cpu, out = best

@@ -440,7 +440,7 @@ def _joint_problem(mols: list, trials: list, bend: bool, scale: float):
 
 
 def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 48,
-                   iterations: int = 60) -> list:
+                   iterations: int = 60, untangle: int = 0) -> list:
     """Fold every molecule of ``mols`` (see :class:`_Molecule`): the ridge nodes and, where needed,
     the bend angles of its tuck ends, by one Levenberg-Marquardt run over the trials of all the
     molecules at once (:func:`_batched_lm`), in three stages: without bends (the tuck ends stay in
@@ -453,14 +453,21 @@ def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 
     The best has the fewest points in front and crossings, then is exact (error <= EXACT), then
     has the fewest tuck crossings and the smallest bends (an inexact one: the least stretched);
     the closest inexact trials are checked only where nothing exact and behind turned up.
-    Returns a :class:`MoleculeFold` per molecule."""
-    stages = [(False, 4, 0.05, np.pi, max(iterations // 3, 1), lambda m: True),
-              (True, max(restarts, 1), 0.6, np.pi, iterations, lambda m: len(m.leaves) > 0 and not m.done),
-              (True, 4 * max(restarts, 1), 0.6, 1.0, 3 * iterations, lambda m: len(m.leaves) > 0 and not m.done)]
+    ``untangle`` > 0 adds a stage for the molecules whose exact fold behind has tuck crossings:
+    ``untangle`` x ``restarts`` more starts each for twice as long, stopping only at a
+    crossing-free one (mask: 260 -> 197 crossing segments at 2, fold 2.0 -> 4.9 s CPU; dome
+    1010 -> 803, 8.4 -> 22.6 s; a search of 400 starts finds crossing-free folds for 7 of 12 mask
+    molecules that had crossings). Returns a :class:`MoleculeFold` per molecule."""
+    crossing = lambda m: len(m.leaves) > 0 and m.done and m.best[0][2] > 0  # exact, behind, tucks crossing
+    stages = [(False, 4, 0.05, np.pi, max(iterations // 3, 1), lambda m: True, True),
+              (True, max(restarts, 1), 0.6, np.pi, iterations, lambda m: len(m.leaves) > 0 and not m.done, True),
+              (True, 4 * max(restarts, 1), 0.6, 1.0, 3 * iterations, lambda m: len(m.leaves) > 0 and not m.done, True)]
+    if untangle > 0:
+        stages.append((True, untangle * max(restarts, 1), 0.6, np.pi, 2 * iterations, crossing, False))
     buckets: dict = {}  # molecules of one size share a batch (padding a batch to its largest costs memory)
     for m in mols:
         buckets.setdefault((len(m.inner), len(m.leaves)), []).append(m)
-    for (bend, count, spread, turn, its, wanted), same_size in product(stages, buckets.values()):
+    for (bend, count, spread, turn, its, wanted, settle), same_size in product(stages, buckets.values()):
         group = [m for m in same_size if wanted(m)]
         if not group:
             continue
@@ -478,7 +485,7 @@ def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 
                 rows = rows_of[k]
                 if frozen[rows[0]]:
                     continue
-                if m.done:
+                if m.done and settle:
                     m.hidden_since = 0 if m.hidden_since is None else m.hidden_since + 1
                     if m.hidden_since >= 1:
                         frozen[rows] = True
@@ -598,7 +605,7 @@ class FoldedSheet:
     report: dict
 
 
-def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 48) -> FoldedSheet:
+def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 48, untangle: int = 0) -> FoldedSheet:
     """Fold ``sheet`` onto ``surface``: faces exact, edge tucks on bisecting proxies, every
     vertex-tucking molecule by :func:`fold_molecules` (see the module docstring)."""
     he = surface.halfedges()
@@ -655,7 +662,7 @@ def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 4
         star = x[_fan([surface.faces[f] for f in faces_at[v]])[0]].reshape(-1, 3, 3)
         mols.append(_setup_molecule(faces, role, flat, X, ends, ends_of, start_dir, front, star, v))
     # all the molecules' trials in one least-squares batch (they are independent)
-    for v, mf in zip(molecules, fold_molecules(mols, ends, scale, restarts=restarts)):
+    for v, mf in zip(molecules, fold_molecules(mols, ends, scale, restarts=restarts, untangle=untangle)):
         pos[mf.points] = mf.positions
         bends[mf.ends] = mf.bends
         shares[mf.ends] = mf.at

@@ -338,3 +338,16 @@ def test_tuck_crossing_pairs_match_brute_force(folds):
     assert pairs >= 1 and sum(rep["tuck_crossing_pairs"].values()) == pairs
     # the moved node stretches its pieces: its crossings are the inexact kind
     assert rep["tuck_crossing_pairs"]["inexact"] > 0
+
+
+def test_untangle_finds_a_crossing_free_qbert_fold(folds):
+    """Q*bert's default fold has a vertex-tuck page through an edge tuck; the untangling stage
+    (more starts for the molecules whose exact fold behind crosses) finds one with no crossing
+    at all, by the brute-force count, still isometric and behind."""
+    res, _ = folds["qbert"]
+    fs = fold_sheet(res.surface, res.layout, res.sheet, untangle=1)
+    pos = fs.state.vertices_coords
+    assert _brute_force_crossing_pairs(fs.sheet.cp, fs.sheet.faces_kind, pos) == 0
+    assert fs.report["tuck_crossings"] == 0
+    assert _side_errors(fs.sheet.cp, pos).max() < 1e-9
+    assert fs.report["tuck_points_in_front"] == 0 and fs.report["penetrating_segments"] == 0
