@@ -625,7 +625,7 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
         bounds = np.column_stack([np.concatenate([np.minimum(lo_d, 0.0), np.zeros(q)]),
                                   np.concatenate([np.maximum(hi_d, 0.0), np.full(q, np.inf)])])
         res = linprog(c, A_ub=A_ub, b_ub=g[near], A_eq=A_eq, b_eq=np.zeros(A_loc.shape[0]), bounds=bounds,
-                      method="highs-ds")  # dual simplex: 2x faster than interior point here (dome 968)
+                      method=_lp_method(q))
         if res.status != 0:
             break
         trial = y.copy()
@@ -649,6 +649,12 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
     info["sqp_iterations"] = it
     info["gabriel_violations"] = int((violation(y) < -1e-12 * L * L).sum())
     return y, info
+
+
+def _lp_method(rows: int) -> str:
+    """HiGHS method for a Gabriel refinement LP of ``rows`` conditions: dual simplex is 2x faster
+    than interior point at 10,000 rows (dome 968 faces), 5x slower at 80,000 (mask 10,082 faces)."""
+    return "highs-ds" if rows <= 20000 else "highs-ipm"
 
 
 def _edge_ends(rings: Rings) -> NDArray[np.int64]:
