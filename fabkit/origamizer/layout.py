@@ -15,7 +15,9 @@ Each step takes the minimum-norm solution C^+ b; the inequalities (|theta| < pi,
 convex paper theta(i, o) >= pi, 0 <= Theta < pi, w >= 0 at both ends of a tuck) are
 imposed inside the solution space by a linear program (HiGHS, scipy.optimize.linprog):
 theta nearest the minimum-norm one in L1, w of least tuck area after a widest-margin
-phase; the result is projected back onto C x = b to machine precision.
+phase, keeping (softly) every corner next to a tuck side out of that side's diametral
+disk (linear in w, exact Gabriel condition of 3- and 4-gons); the result is projected
+back onto C x = b to machine precision.
 
 Then the widths are refined so that every vertex-tucking molecule gets a valid
 (flat-foldable) Voronoi crease layout: the Gabriel condition of its tuck sides,
@@ -352,7 +354,8 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
     Phase 1 maximises sum of t_k, t_k = min(width of tuck end k, ``margin`` x mean edge
     length) over the tuck ends at interior vertices (ends the closure forces to 0 stay
     0); phase 2 minimises the tuck area sum l cos(theta/2) (w + w_far)/2 keeping every
-    end >= t_k / 2. Of the blends ``share`` x least-area + (1 - share) x widest, the
+    end >= t_k / 2, with the adjacent-corner Gabriel rows (``_adjacent_gabriel_rows``,
+    linear at fixed theta) as soft rows priced ``ADJACENT_PRICE`` per unit. Of the blends ``share`` x least-area + (1 - share) x widest, the
     first with ``judge(w, w_far) == 0`` (else the smallest) is kept.
     Returns (w, w_far, closure residual, info).
     """
