@@ -18,6 +18,7 @@ from fabkit.compliant.materials import Stiffness
 from fabkit.compliant.model import CREASE, BarHinge, bar_hinge, face_strains
 from fabkit.compliant.solve import Newton, StepRecord, solve_steps
 from fabkit.errors import FabkitError, InputError
+from fabkit.threads import single_threaded_blas
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern, Motion, readonly
 
 DEFAULT_STEPS = 20
@@ -125,7 +126,8 @@ def fold(
                 if progress is not None:
                     progress((done * percent + p) / max(len(sheets), 1))
 
-            xs, rhos, records = solve_steps(model, marks, steps, report, newton, counters)
+            with single_threaded_blas():  # short BLAS calls: a second thread only spins
+                xs, rhos, records = solve_steps(model, marks, steps, report, newton, counters)
         except FabkitError as err:
             if len(sheets) == 1:
                 raise

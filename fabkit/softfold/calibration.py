@@ -24,7 +24,7 @@ from fabkit.softfold.field import (
     polyline_directions,
 )
 from fabkit.softfold.mesh import SheetMesh, box_pairs
-from fabkit.softfold.threads import single_threaded_blas
+from fabkit.threads import single_threaded_blas
 
 CALIBRATION_MARGIN = 3.0
 """The bending of a soft hint is integrated over the triangles within its region's half-width

@@ -51,7 +51,7 @@ from fabkit.softfold import multilevel
 from fabkit.softfold.mesh import SheetMesh
 from fabkit.softfold.operations import fold_points
 from fabkit.softfold.rotations import matching_rotations, nearest_rotations
-from fabkit.softfold.threads import single_threaded_blas
+from fabkit.threads import single_threaded_blas
 
 FrameSolver = Literal["auto", "pcg", "direct", "multilevel"]
 FRAME_SOLVERS = ("auto", "pcg", "direct", "multilevel")

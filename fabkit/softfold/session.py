@@ -57,7 +57,7 @@ from fabkit.softfold.globalfold import (
 )
 from fabkit.softfold.operations import fold_points
 from fabkit.softfold.pipeline import SoftFolder, edge_fold_angles
-from fabkit.softfold.threads import single_threaded_blas
+from fabkit.threads import single_threaded_blas
 
 LOW_RANK_MAX = 450
 """Largest rank (3 per node of the pairs changed since the last factorization) solved by the
