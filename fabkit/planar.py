@@ -49,7 +49,7 @@ About 1 s for 50,000 segments.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 import shapely
@@ -59,6 +59,9 @@ from scipy.sparse.csgraph import connected_components
 
 from fabkit.errors import InputError, InvalidPattern, index_list
 from fabkit.model import ASSIGNMENTS, default_fold_angles
+
+if TYPE_CHECKING:
+    from fabkit.model import CreasePattern
 
 RELATIVE_TOLERANCE = 1e-3
 """Default drawing tolerance as a fraction of the bounding-box diagonal."""

@@ -863,7 +863,7 @@ def _repair_once(rings: Rings, theta: NDArray, y: NDArray, loc: _Local, held: tu
     """One local SQP (SLSQP): move loc's tuck angles and widths so its molecules turn Gabriel."""
     L = float(rings.lengths.mean())
     th0, y0 = theta[loc.allv].copy(), y[loc.allv].copy()
-    nt, nw = len(loc.move_theta), len(loc.move_w)
+    nt = len(loc.move_theta)
     x0 = np.concatenate([th0[loc.move_theta], y0[loc.move_w] / L])
     k, k1, j = loc.triples.T if len(loc.triples) else (np.zeros(0, int),) * 3
     lim = np.pi - THETA_MARGIN
@@ -1104,7 +1104,6 @@ def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, 
     n_int = len(rings.interior_edges)
     delta = 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
     _, fixed, _ = _fixed_widths(rings, delta)
-    size = np.diff(rings.offsets)[rings.vertex]
     boundary = np.zeros(rings.num_vertices, dtype=bool)
     boundary[rings.boundary_vertices] = True
     no_theta = np.zeros(rings.num_vars, dtype=bool)

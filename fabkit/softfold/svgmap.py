@@ -27,7 +27,6 @@ import os
 import re
 import sys
 import xml.etree.ElementTree as ET
-from pathlib import Path
 from typing import Union
 
 import numpy as np

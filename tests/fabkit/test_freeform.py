@@ -23,7 +23,6 @@ from fabkit.freeform import (
     make_options,
     parse_drag,
     parse_surface,
-    project,
     repair,
     rigidity_nullity,
     run,

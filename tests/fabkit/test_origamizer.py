@@ -16,7 +16,7 @@ from fabkit import checks
 from fabkit.errors import InputError
 from fabkit.origamizer import mesh, shapes
 from fabkit.origamizer.command import origamize
-from fabkit.origamizer.crease_pattern import KIND_EDGE, KIND_FACE, KIND_VERTEX
+from fabkit.origamizer.crease_pattern import KIND_EDGE, KIND_FACE
 from fabkit.origamizer.folded import fold
 
 MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"

@@ -279,7 +279,6 @@ def test_random_soups_planarize_into_valid_crease_patterns(params):
 # ------------------------------------------------ drawings: crease_pattern_from_strokes
 import warnings
 
-from fabkit.errors import InvalidPattern
 from fabkit.planar import SnapWarning, check_faces_against_arrangement, crease_pattern_from_strokes
 
 SQUARE = [[[0, 0], [1, 0]], [[1, 0], [1, 1]], [[1, 1], [0, 1]], [[0, 1], [0, 0]]]
