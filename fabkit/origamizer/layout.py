@@ -347,6 +347,24 @@ def closure_system(rings: Rings, theta: NDArray) -> tuple[sp.csr_matrix, NDArray
     return A, d, phi
 
 
+def _unclosable_vertices(A: sp.csr_matrix, d: NDArray, lo: NDArray, hi: NDArray, kept_rows: NDArray) -> list[int]:
+    """Vertices whose own closure rows (2 each, ``A`` restricted to ``kept_rows`` of the full
+    2 V rows) admit no widths within their bounds, each taken alone (one small LP a vertex)."""
+    out = []
+    vertex_of = kept_rows // 2
+    for v in np.unique(vertex_of):
+        rows = np.flatnonzero(vertex_of == v)
+        sub = A[rows]
+        cols = np.unique(sub.indices)
+        if not len(cols):
+            continue
+        res = linprog(np.zeros(len(cols)), A_eq=sub[:, cols], b_eq=d[rows],
+                      bounds=list(zip(lo[cols], np.where(np.isfinite(hi[cols]), hi[cols], None))), method="highs")
+        if res.status == 2:  # infeasible
+            out.append(int(v))
+    return out
+
+
 def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple[float, ...] = (1.0,),
             judge=None, refine: bool = True) -> tuple[NDArray, NDArray, float, dict]:
     """Widths w (n,) and w(b, a) (E_int,): closure, both ends >= 0, least tuck area.
@@ -399,9 +417,15 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
     res = linprog(c, A_ub=sp.hstack([G, sp.identity(k, format="csr")]).tocsr() if k else None,
                   b_ub=h if k else None, A_eq=A_eq, b_eq=d, bounds=bounds, method="highs")
     if res.status != 0:
+        alone = _unclosable_vertices(A, d, lo, hi, np.flatnonzero(keep))
+        where = (
+            f"at vertices {', '.join(map(str, alone[:8]))}{' ...' if len(alone) > 8 else ''} (of the surface as cut) "
+            "no widths close the molecule even alone" if len(alone)
+            else "no molecule is unclosable alone: neighbouring molecules' widths conflict"
+        )
         raise InputError(
-            "no tuck widths w >= 0 close every vertex-tucking molecule for these tuck angles "
-            f"({res.message.strip()}); edge splitting is not implemented: refine the mesh",
+            f"no tuck widths w >= 0 close every vertex-tucking molecule for these tuck angles: {where}; "
+            "edge splitting, which would widen them, is not implemented",
         )
     t = res.x[n:]
     info: dict = {"zero_width_ends": int((t < 1e-9 * scale).sum()), "tuck_ends": int(k)}

@@ -327,3 +327,16 @@ def test_cli(tmp_path, capsys):
     assert code == 2
     assert len(stderr.strip().splitlines()) == 1 and "--cut auto" in stderr
     assert not (tmp_path / "c.fold").exists()
+
+
+def test_unclosable_molecules_are_named():
+    """A 12-sided closed cylinder, cut open: its rim vertices' tuck ends cannot close at the
+    layout's tuck angles (long thin side triangles); the refusal names them instead of
+    sending the user to refine the mesh."""
+    import trimesh
+
+    cyl = trimesh.creation.cylinder(radius=1.0, height=2.0, sections=12)
+    surface = mesh.Surface(np.asarray(cyl.vertices, dtype=float), tuple(map(tuple, cyl.faces.tolist())),
+                           np.arange(len(cyl.vertices)))
+    with pytest.raises(InputError, match=r"at vertices \d+(, \d+)* .*no widths close the molecule even alone"):
+        origamize(surface, cut="auto")
