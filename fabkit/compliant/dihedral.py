@@ -52,25 +52,26 @@ def _cross_matrix(v: NDArray[np.float64]) -> NDArray[np.float64]:
     ])
 
 
-def _parts(x: NDArray[np.float64], hinges: NDArray[np.int64]):
-    """r_ij, e, r_kl, m, n (3, H) each."""
+def hinge_parts(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> tuple[NDArray[np.float64], ...]:
+    """r_ij, e, r_kl, m, n (3, H) each: what the angles and both derivatives are built from
+    (computed once per state and passed as ``parts`` where several are wanted)."""
     # one gather (3, 4, H); np.take on contiguous rows is several times faster than fancy indexing
     xi, xj, xk, xl = np.moveaxis(np.take(np.ascontiguousarray(x.T), hinges.T, axis=1), 1, 0)
     r_ij, e, r_kl = xi - xj, xk - xj, xk - xl
     return r_ij, e, r_kl, _cross(r_ij, e), _cross(e, r_kl)
 
 
-def fold_angles(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
+def fold_angles(x: NDArray[np.float64], hinges: NDArray[np.int64], parts: tuple | None = None) -> NDArray[np.float64]:
     """Fold angles (H,) radians in (-pi, pi] of hinges (H, 4) at positions x (V, 3)."""
-    r_ij, e, r_kl, m, n = _parts(x, hinges)
+    r_ij, e, r_kl, m, n = parts or hinge_parts(x, hinges)
     with np.errstate(invalid="ignore", divide="ignore"):  # an axis of zero length (a trial step): nan
         sin = _dot(_cross(m, n), e) / np.sqrt(_dot(e, e))
     return np.arctan2(sin, -_dot(m, n))
 
 
-def gradients(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
+def gradients(x: NDArray[np.float64], hinges: NDArray[np.int64], parts: tuple | None = None) -> NDArray[np.float64]:
     """d rho / d (x_i, x_j, x_k, x_l), component-major: (12, H)."""
-    r_ij, e, r_kl, m, n = _parts(x, hinges)
+    r_ij, e, r_kl, m, n = parts or hinge_parts(x, hinges)
     ee = _dot(e, e)
     le = np.sqrt(ee)
     g_i = -(le / _dot(m, m)) * m
@@ -85,7 +86,7 @@ def fold_angle_gradients(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> N
     return gradients(x, hinges).T
 
 
-def hessians(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.float64]:
+def hessians(x: NDArray[np.float64], hinges: NDArray[np.int64], parts: tuple | None = None) -> NDArray[np.float64]:
     """d^2 rho / d(x_i, x_j, x_k, x_l)^2, component-major: (12, 12, H), symmetric.
 
     Derivatives are taken with respect to the three relative vectors ``r_ij, e, r_kl``
@@ -93,7 +94,7 @@ def hessians(x: NDArray[np.float64], hinges: NDArray[np.int64]) -> NDArray[np.fl
     ``P_m = I - 2 m m^T / |m|^2`` the products needed are ``P_m [v]_x = [v]_x - 2 m (m x v)^T / |m|^2``
     (since ``m^T [v]_x = (m x v)^T``), so no 3 x 3 matrix product is formed.
     """
-    r_ij, e, r_kl, m, n = _parts(x, hinges)
+    r_ij, e, r_kl, m, n = parts or hinge_parts(x, hinges)
     h = len(hinges)
     ee = _dot(e, e)
     le = np.sqrt(ee)

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from fabkit.compliant.dihedral import fold_angles, gradients, hessians
+from fabkit.compliant.dihedral import fold_angles, gradients, hessians, hinge_parts
 from fabkit.compliant.materials import Stiffness
 from fabkit.errors import InvalidPattern
 from fabkit.model import CREASE_ASSIGNMENTS, CreasePattern
@@ -226,17 +226,23 @@ def _hinge_terms(model: BarHinge, rho: NDArray, load: Load) -> tuple[float, NDAr
     return e, moment, stiff
 
 
-def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray) -> NDArray[np.float64]:
-    """Hinge angles (H,) at x (V, 3), unwrapped to within pi of ``reference`` (H,)."""
-    raw = fold_angles(x, model.hinges)
+def unwrapped_angles(model: BarHinge, x: NDArray, reference: NDArray, parts: tuple | None = None) -> NDArray[np.float64]:
+    """Hinge angles (H,) at x (V, 3), unwrapped to within pi of ``reference`` (H,); ``parts``:
+    the hinges' :func:`~fabkit.compliant.dihedral.hinge_parts` at x, if known."""
+    raw = fold_angles(x, model.hinges, parts)
     return reference + np.angle(np.exp(1j * (raw - reference)))
+
+
+def _bar_vectors(model: BarHinge, x: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Every bar's vector (3, B), first node to second, and its length (B,) at x (V, 3)."""
+    ends = np.take(np.ascontiguousarray(x.T), model.bars.T, axis=1)  # (3, 2, B)
+    d = ends[:, 1] - ends[:, 0]
+    return d, np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
 
 
 def energy(model: BarHinge, x: NDArray, load: Load, reference: NDArray, rho: NDArray | None = None) -> float:
     """Total elastic energy (N mm) at positions x (V, 3); ``rho``: its unwrapped hinge angles, if known."""
-    ends = np.take(np.ascontiguousarray(x.T), model.bars.T, axis=1)  # (3, 2, B)
-    d = ends[:, 1] - ends[:, 0]
-    stretch = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) - model.bar_length
+    stretch = _bar_vectors(model, x)[1] - model.bar_length
     if rho is None:
         rho = unwrapped_angles(model, x, reference)
     return 0.5 * float(np.sum(model.bar_stiffness * stretch**2)) + _hinge_terms(model, rho, load)[0]
@@ -246,17 +252,16 @@ def energy_parts(
     model: BarHinge, x: NDArray, load: Load, reference: NDArray, hessian: bool = True
 ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
     """Energy, gradient over the free dofs (n,), and the free-dof Hessian (n, n) CSC."""
-    ends = np.take(np.ascontiguousarray(x.T), model.bars.T, axis=1)  # (3, 2, B)
-    d = ends[:, 1] - ends[:, 0]  # (3, B)
-    length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    d, length = _bar_vectors(model, x)  # (3, B), (B,)
     u = d / length
     stretch = length - model.bar_length
     kb = model.bar_stiffness
-    rho = unwrapped_angles(model, x, reference)
+    parts = hinge_parts(x, model.hinges)  # shared by the angles and both derivatives
+    rho = unwrapped_angles(model, x, reference, parts)
     e_hinge, moment, kh = _hinge_terms(model, rho, load)
     e = 0.5 * float(np.sum(kb * stretch**2)) + e_hinge
     f = (kb * stretch) * u  # (3, B): force on the bar's second node
-    g_rho = gradients(x, model.hinges)  # (12, H)
+    g_rho = gradients(x, model.hinges, parts)  # (12, H)
     grad = model.gradient_vector(np.concatenate([-f, f]), moment * g_rho)
     g_free = grad[model.free_dofs]
     if not hessian:
@@ -265,7 +270,7 @@ def energy_parts(
     ratio = stretch / length
     block = kb * ((1.0 - ratio) * uu + ratio * np.eye(3)[:, :, None])  # (3, 3, B)
     bar_blocks = np.concatenate([np.concatenate([block, -block], axis=1), np.concatenate([-block, block], axis=1)])
-    hinge_blocks = kh * (g_rho[:, None, :] * g_rho[None, :, :]) + moment * hessians(x, model.hinges)
+    hinge_blocks = kh * (g_rho[:, None, :] * g_rho[None, :, :]) + moment * hessians(x, model.hinges, parts)
     return e, g_free, model.hessian_matrix(bar_blocks, hinge_blocks)
 
 

@@ -13,7 +13,7 @@ bistable square twist jumps from ~85% to flat under a uniform load), the creases
 held at the percent by a one-sided cap (``Load.cap``) under a load past the snap;
 when that fails too, the refusal names the jump. A percent the model cannot reach
 (the load capped at 125%) is refused, not written under a lesser state's name. The
-start of each step is extrapolated (Lagrange, in percent) from the last three
+start of each step is extrapolated linearly (in percent) from the last two
 states, unless that turns a hinge more than a quarter turn.
 
 Each step is solved by Newton's method on the total energy: the sparse Hessian over
@@ -555,17 +555,16 @@ def solve_steps(
             x, reference = _predicted_start(model, history, goal, x, reference)
         predicted = not first and x is not before[0]
         exact = bool(np.any(np.isclose(p, marks, rtol=0, atol=1e-12)))
+        tolerance = PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE
         x, reference, lam, reached, iterations, energies, passed = _load_for_percent(
-            model, x, reference, goal, lam0, creases, settings, scale,
-            PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
+            model, x, reference, goal, lam0, creases, settings, scale, tolerance, factor,
         )
         last = records[-1].percent if records else 0.0
         if predicted and reached - goal > max(PREDICTOR_JUMP * (goal - last / 100), 0.05):
             # from the extrapolated start the fold jumped far past the goal (over a barrier the path
             # had not reached: a bistable twist): this step again from the last state
             x, reference, lam, reached, it, more, passed = _load_for_percent(
-                model, *before, goal, lam0, creases, settings, scale,
-                PERCENT_TOLERANCE if exact else STEP_PERCENT_TOLERANCE, factor,
+                model, *before, goal, lam0, creases, settings, scale, tolerance, factor,
             )
             iterations, energies = iterations + it, energies + more
         retry = refinements < MAX_REFINEMENTS and p - last > 0.5 and lam < MAX_LOAD and not first
