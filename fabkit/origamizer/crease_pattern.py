@@ -460,21 +460,6 @@ def invalid_molecule_vertices(rings, theta: NDArray, w_slot: NDArray, vertices=N
     return np.asarray(bad, dtype=np.int64)
 
 
-def _ring_triples(rings, vertices: NDArray) -> NDArray[np.int64]:
-    """(Q, 3) slot indices (k, k + 1, j) of every tuck side k and other corner j of the rings of ``vertices``."""
-    size = np.diff(rings.offsets)[vertices]
-    out = [np.zeros((0, 3), dtype=np.int64)]
-    for N in np.unique(size[size >= 3]).tolist():
-        k, j = np.meshgrid(np.arange(N), np.arange(N), indexing="ij")
-        k, j = k.ravel(), j.ravel()
-        keep = (j != k) & (j != (k + 1) % N)
-        tpl = np.column_stack([k[keep], (k[keep] + 1) % N, j[keep]])
-        starts = rings.offsets[vertices[size == N]]
-        out.append((starts[:, None, None] + tpl[None]).reshape(-1, 3))
-    tri = np.concatenate(out)
-    return tri[rings.gap_edge[tri[:, 0]] >= 0]  # the paper's boundary may be crossed anywhere
-
-
 def strictly_gabriel(rings, Theta: NDArray, side: NDArray, vertices: NDArray) -> NDArray[np.bool_]:
     """(len(vertices),) True where the molecule is convex with distinct corners and strictly Gabriel.
 
@@ -482,6 +467,8 @@ def strictly_gabriel(rings, Theta: NDArray, side: NDArray, vertices: NDArray) ->
     molecule's Voronoi layout is valid (see ``gabriel_refine``), so ``vertex_molecule`` need
     not be run; the others (and molecules of < 3 corners) are left False for it.
     """
+    from fabkit.origamizer.layout import ring_triples
+
     vertices = np.asarray(vertices, dtype=np.int64)
     first = rings.offsets[rings.vertex]
     cum = np.cumsum(side, axis=0)
@@ -492,7 +479,7 @@ def strictly_gabriel(rings, Theta: NDArray, side: NDArray, vertices: NDArray) ->
     slot_ok = (length > 1e-6 * scale) & (Theta > 1e-6) & (Theta < np.pi - 1e-6)
     ok = np.bincount(rings.vertex, weights=~slot_ok, minlength=rings.num_vertices) == 0
     ok &= np.diff(rings.offsets) >= 3
-    tri = _ring_triples(rings, vertices)
+    tri = ring_triples(rings, vertices)
     k, k1, j = tri.T
     g = np.einsum("ij,ij->i", corner[k] - corner[j], corner[k1] - corner[j])
     weak = g <= 1e-6 * length[k] ** 2

@@ -549,22 +549,32 @@ def _molecule_corners(rings: Rings, phi: NDArray, delta: NDArray) -> tuple[sp.cs
     return Bx, By, ex, ey
 
 
-def _gabriel_triples(rings: Rings) -> NDArray[np.int64]:
-    """(Q, 3) global corner indices (k, k + 1, j): tuck side k of a molecule of >= 3 corners, every other corner j."""
-    out = []
-    for v in range(rings.num_vertices):
-        a, b = int(rings.offsets[v]), int(rings.offsets[v + 1])
-        N = b - a
-        if N < 3:
-            continue
-        for k in range(N):
-            k1 = (k + 1) % N
-            if rings.gap_edge[a + k] < 0:
-                continue  # the paper's boundary: ridges may cross it anywhere
-            for j in range(N):
-                if j != k and j != k1:
-                    out.append((a + k, a + k1, a + j))
-    return np.asarray(out, dtype=np.int64).reshape(-1, 3)
+def ring_triples(rings: Rings, vertices: NDArray) -> NDArray[np.int64]:
+    """(Q, 3) global slot indices (k, k + 1, j), sorted by k then j: tuck side k of the molecule of
+    each of ``vertices`` of >= 3 corners, every other corner j of it. Sides on the paper's
+    boundary are left out: ridges may cross them anywhere."""
+    vertices = np.asarray(vertices, dtype=np.int64)
+    size = np.diff(rings.offsets)[vertices]
+    out = [np.zeros((0, 3), dtype=np.int64)]
+    for N in np.unique(size[size >= 3]).tolist():
+        k, j = np.meshgrid(np.arange(N), np.arange(N), indexing="ij")
+        k, j = k.ravel(), j.ravel()
+        keep = (j != k) & (j != (k + 1) % N)
+        tpl = np.column_stack([k[keep], (k[keep] + 1) % N, j[keep]])
+        starts = rings.offsets[vertices[size == N]]
+        out.append((starts[:, None, None] + tpl[None]).reshape(-1, 3))
+    tri = np.concatenate(out).astype(np.int64)
+    tri = tri[rings.gap_edge[tri[:, 0]] >= 0]
+    return tri[np.lexsort((tri[:, 2], tri[:, 0]))]
+
+
+def _vertices_within(rings: Rings, core: NDArray, reach: int) -> NDArray[np.int64]:
+    """The vertices (sorted) within ``reach`` rings of ``core``: each ring adds every vertex that
+    shares an unknown (a tuck angle or width) with one already in."""
+    near = np.asarray(core, dtype=np.int64)
+    for _ in range(reach):
+        near = np.unique(rings.vertex[np.isin(rings.gap_var, rings.gap_var[np.isin(rings.vertex, near)])])
+    return near
 
 
 def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, lo: NDArray, hi: NDArray,
@@ -586,7 +596,7 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
     delta = np.concatenate([delta, np.zeros(rings.num_vars - n_int)])
     _, _, phi = closure_system(rings, theta)
     Bx, By, ex, ey = _molecule_corners(rings, phi, delta)
-    tri = _gabriel_triples(rings)
+    tri = ring_triples(rings, np.arange(rings.num_vertices))
     L = float(rings.lengths.mean())
     info = {"gabriel_violations": 0, "sqp_iterations": 0}
     if not len(tri):
@@ -630,9 +640,7 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
         g = ax * bx + ay * by - GABRIEL_MARGIN * (sx * sx + sy * sy)
         # only the widths within SQP_RINGS rings of the violated molecules move, and only the
         # molecules those widths touch are linearised
-        near_v = np.unique(tv[g < 0])
-        for _ in range(SQP_RINGS):
-            near_v = np.unique(rings.vertex[np.isin(rings.gap_var, rings.gap_var[np.isin(rings.vertex, near_v)])])
+        near_v = _vertices_within(rings, np.unique(tv[g < 0]), SQP_RINGS)
         cols = np.unique(rings.gap_var[np.isin(rings.vertex, near_v)])
         cols = cols[is_free[cols]]
         touched = np.unique(rings.vertex[np.isin(rings.gap_var, cols)])
@@ -807,11 +815,10 @@ class _Local:
     nonneg: NDArray[np.int64]  # local slots whose signed theta must stay >= 0 (see _forced_zero_rows)
 
 
-def _local_problem(rings: Rings, core: NDArray, reach: int, fixed: NDArray[np.bool_],
-                   no_theta: NDArray[np.bool_]) -> _Local:
-    near = np.asarray(core, dtype=np.int64)
-    for _ in range(reach):
-        near = np.unique(rings.vertex[np.isin(rings.gap_var, rings.gap_var[np.isin(rings.vertex, near)])])
+def _local_problem(rings: Rings, core: NDArray, reach: int, fixed: NDArray[np.bool_]) -> _Local:
+    """The repair problem about ``core``: every unknown within ``reach`` rings moves (widths
+    ``fixed`` (n,) excepted), the molecules those unknowns touch are checked."""
+    near = _vertices_within(rings, core, reach)
     moved = np.unique(rings.gap_var[np.isin(rings.vertex, near)])
     touched = np.unique(rings.vertex[np.isin(rings.gap_var, moved)])
     slots = np.flatnonzero(np.isin(rings.vertex, touched))
@@ -826,22 +833,9 @@ def _local_problem(rings: Rings, core: NDArray, reach: int, fixed: NDArray[np.bo
     far = (rings.gap_edge[slots] >= 0) & (rings.gap_sign[slots] < 0)
     ell = np.where(far, rings.lengths[np.maximum(rings.gap_edge[slots], 0)], 0.0)
     move_w = np.searchsorted(allv, moved[~fixed[moved]])
-    move_theta = np.searchsorted(allv, moved[~no_theta[moved]])
-    tri = []
-    free_side = rings.gap_edge[slots] < 0
-    for r in range(len(touched)):
-        a, N = int(starts[r]), int(sizes[r])
-        if N < 3:
-            continue
-        for k in range(N):
-            if free_side[a + k]:
-                continue
-            for j in range(N):
-                if j != k and j != (k + 1) % N:
-                    tri.append((a + k, a + (k + 1) % N, a + j))
+    move_theta = np.searchsorted(allv, moved)
+    tri = np.searchsorted(slots, ring_triples(rings, touched))  # local slot indices
     n_int = len(rings.interior_edges)
-    boundary = np.zeros(rings.num_vertices, dtype=bool)
-    boundary[rings.boundary_vertices] = True
     turning = np.flatnonzero(_constrained_slots(rings)[slots])
     # a forced molecule at an edge's second end holds w = w_far - delta = -delta there
     fslots = np.flatnonzero(np.isin(rings.vertex, _forced_point_vertices(rings)) & (rings.gap_edge >= 0)
@@ -854,7 +848,7 @@ def _local_problem(rings: Rings, core: NDArray, reach: int, fixed: NDArray[np.bo
                                   & np.isin(rings.gap_var, F.col) & (rings.gap_edge >= 0))
     nonneg = np.flatnonzero(np.isin(slots, nonneg_slots) & (np.diff(rings.offsets)[rings.vertex[slots]] == 2))
     return _Local(touched, slots, lvar, allv, prev, first, ring_of, far, rings.gap_sign[slots],
-                  rings.alpha[slots], ell, move_theta, move_w, np.asarray(tri, dtype=np.int64).reshape(-1, 3),
+                  rings.alpha[slots], ell, move_theta, move_w, tri,
                   np.flatnonzero(allv < n_int), np.flatnonzero(allv >= n_int), turning, tied, tied_ell, nonneg)
 
 
@@ -1128,9 +1122,6 @@ def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, 
     n_int = len(rings.interior_edges)
     delta = 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
     _, fixed, _ = _fixed_widths(rings, delta)
-    boundary = np.zeros(rings.num_vertices, dtype=bool)
-    boundary[rings.boundary_vertices] = True
-    no_theta = np.zeros(rings.num_vars, dtype=bool)
     bad = list(invalid_at(theta, y, np.arange(rings.num_vertices)))
     before = len(bad)
     tried = 0
@@ -1143,7 +1134,7 @@ def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, 
             queue = left
         for v in queue:
             for reach in reaches:
-                loc = _local_problem(rings, np.array([v]), reach, fixed, no_theta)
+                loc = _local_problem(rings, np.array([v]), reach, fixed)
                 now = invalid_at(theta, y, loc.vertices)
                 if v not in set(now.tolist()):
                     break
