@@ -74,15 +74,12 @@ def cut_command(
         layout = layout_single_sheet(cp, mat, size, style="score", kerf=kerf)
     else:
         from thick_panels import build_panels, fold_ranges
-        from thick_panels.command import motion_to_percent, panel_fit
+        from thick_panels.command import motion_to_percent, panel_fit, surface_motion
         from thick_panels.panels import panel_tolerance
 
-        motion = motion_to_percent(data, percent)
-        if "fabkit:origamizer_faces" in motion.crease_pattern.metadata:  # an origamized fold
-            from fabkit.origamizer.folded import surface_panels, surface_panels_note
-
-            motion, info = surface_panels(motion)  # its surface faces are the parts; the tucks are paper
-            yield surface_panels_note(info)
+        motion, note = surface_motion(motion_to_percent(data, percent))  # origamized: surface faces only
+        if note:
+            yield note
         cp = motion.crease_pattern
         worst = panel_fit(motion, tol_mm)  # refuses a panel bent beyond the tolerance, naming it
         yield f"fold: {len(motion.percents)} states up to {float(motion.percents[-1]):.1f}%" + (

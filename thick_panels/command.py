@@ -84,18 +84,27 @@ def panels_command(
     distinct_outputs({"IN": source, "--step": step, "--report": report, "--png": picture})
     tol_mm = panel_tol_mm(panel_tol)
     source_obj = read(source)
-    motion = motion_to_percent(source_obj, percent, frames=samples)
-    if "fabkit:origamizer_faces" in motion.crease_pattern.metadata:  # an origamized fold
-        from fabkit.origamizer.folded import surface_panels, surface_panels_note
-
-        motion, info = surface_panels(motion)  # its surface faces are the panels; the tucks are paper
-        yield surface_panels_note(info)
+    motion, note = surface_motion(motion_to_percent(source_obj, percent, frames=samples))
+    if note:
+        yield note
     worst = panel_fit(motion, tol_mm)
     with panel_tolerance(tol_mm):
         yield from _panels_work(
             motion, worst, thickness, step=step, hinge=hinge, style=style, report=report, picture=picture,
             check_collisions=check_collisions, until_collision=until_collision, samples=samples,
         )
+
+
+def surface_motion(motion: Motion) -> tuple[Motion, str | None]:
+    """The motion whose panels are built, and a line to say so: an origamized fold's surface faces
+    alone (its tucks are paper; :func:`fabkit.origamizer.folded.surface_panels`) with its note,
+    any other motion as it is with None."""
+    if "fabkit:origamizer_faces" not in motion.crease_pattern.metadata:  # skips importing the origamizer
+        return motion, None
+    from fabkit.origamizer.folded import surface_panels, surface_panels_note
+
+    surface, info = surface_panels(motion)
+    return surface, surface_panels_note(info)
 
 
 def panel_tol_mm(panel_tol: float | None) -> float:
