@@ -27,7 +27,7 @@ _WIDTHS = {"CUT_OUTER": 0.7, "CUT_INNER": 0.7, "HINGE_LAYER": 0.8, "SCORE": 0.7,
            "ENGRAVE": 0.4, "LABEL": 0.35}
 _PNG = {"compress_level": 3}  # zlib level: as small as the default 6 here, in two thirds of the time
 _LINE_PITCH = 1.2  # line spacing of a label of several lines, em (matplotlib's)
-_DASHES = {"M": (0, (6, 2, 1.5, 2)), "V": (0, (6, 3))}
+_DASHES = {"M": (0, (6, 2, 1.5, 2)), "V": (0, (6, 3))}  # matplotlib dash patterns, pt: M dash-dot, V dashed
 
 
 def _figure(width_in: float, height_in: float):
@@ -148,8 +148,8 @@ def assembly_map(layout: CutLayout, *, pdf: bool = True) -> tuple[bytes, bytes |
     ax.set_ylim(y0 - pad, y1 + 2 * pad)
     ax.set_aspect("equal")
     ax.axis("off")
-    style = {"B": ("#000000", "solid", 1.0), "C": ("#000000", "solid", 1.0), "M": ("#d00000", (0, (6, 2, 1.5, 2)), 0.8),
-             "V": ("#1f3fbf", (0, (6, 3)), 0.8), "F": ("#bbbbbb", "solid", 0.4),
+    style = {"B": ("#000000", "solid", 1.0), "C": ("#000000", "solid", 1.0), "M": ("#d00000", _DASHES["M"], 0.8),
+             "V": ("#1f3fbf", _DASHES["V"], 0.8), "F": ("#bbbbbb", "solid", 0.4),
              "U": ("#777777", "solid", 0.6), "J": ("#bbbbbb", "dotted", 0.4)}
     for kind, (color, ls, lw) in style.items():
         sel = cp.edges_assignment == kind

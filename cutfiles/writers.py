@@ -49,6 +49,7 @@ DEFAULT_COLORS: dict[str, int] = {
 """AutoCAD colour index of each layer."""
 
 LINETYPES = {"M": "DASHDOT", "V": "DASHED"}
+_SVG_DASHES = {"M": ' stroke-dasharray="3 1 0.5 1"', "V": ' stroke-dasharray="3 1.5"'}  # mm, as LINETYPES
 _PREVIEW_RGB = {1: "#d00000", 2: "#b08800", 3: "#007a1f", 4: "#00838f", 5: "#1f3fbf", 6: "#b000b0", 7: "#000000",
                 8: "#8c8c8c", 30: "#e07000"}
 
@@ -299,8 +300,7 @@ def svg_text(sheet: Sheet, colors: Mapping[str, int] | None = None, stroke: floa
         out.append(f'<g id="{layer}" inkscape:groupmode="layer" inkscape:label="{layer}" fill="none" '
                    f'stroke="{preview_rgb(aci[layer])}" stroke-width="{stroke:g}">')
         for p in paths:
-            dash = {"M": ' stroke-dasharray="3 1 0.5 1"', "V": ' stroke-dasharray="3 1.5"'}.get(p.kind, "")
-            out.append(f'<path d="{_svg_d(p)}"{dash}/>')
+            out.append(f'<path d="{_svg_d(p)}"{_SVG_DASHES.get(p.kind, "")}/>')
         out.append("</g>")
     out += ["</g>", "</svg>", ""]
     return "\n".join(out)
