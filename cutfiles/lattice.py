@@ -445,7 +445,7 @@ def corner_boxes(region: shapely.Polygon, box: NDArray, tolerance: float = 1.0, 
                 continue
             bx = (x, x1) if sx > 0 else (x0, x)
             by = (y, y1) if sy > 0 else (y0, y)
-            out.append((np.array([bx[0], by[0], bx[1], by[1]]), (0, 1, 2, 3)[corner]))
+            out.append((np.array([bx[0], by[0], bx[1], by[1]]), corner))
     return out
 
 

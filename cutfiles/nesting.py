@@ -141,6 +141,7 @@ class _SheetState:
     def __post_init__(self) -> None:
         self.free_bounds = shapely.bounds(self.free).reshape(-1, 4)
         self.free_area = shapely.area(self.free)
+        self._free_shape = self._corner_boxes = None
 
     def stacked(self) -> tuple[NDArray, NDArray, NDArray]:
         """The placed pieces stacked as :func:`_stack` does, kept while pieces are only added."""
@@ -175,7 +176,7 @@ class _SheetState:
 
     def corner_boxes(self) -> list[list[tuple[NDArray, int]]]:
         """Per free component, :func:`cutfiles.lattice.corner_boxes`; kept until a cut."""
-        if getattr(self, "_corner_boxes", None) is None:
+        if self._corner_boxes is None:
             from cutfiles.lattice import corner_boxes
 
             self._corner_boxes = [corner_boxes(g, b) for g, b in zip(self.free, self.free_bounds)]
@@ -183,7 +184,7 @@ class _SheetState:
 
     def free_shape(self) -> shapely.Geometry:
         """The free space grown by ``_FREE_SLACK`` (prepared), to test unit vertices against; kept until a cut."""
-        if getattr(self, "_free_shape", None) is None:
+        if self._free_shape is None:
             shape = shapely.buffer(shapely.union_all(np.array(self.free, dtype=object)), _FREE_SLACK, quad_segs=1)
             shapely.prepare(shape)
             self._free_shape = shape
@@ -385,6 +386,7 @@ class Nester:
         from cutfiles.lattice import unit_lattices
 
         plans = []
+        usable = (self.usable[2] - self.usable[0]) * (self.usable[3] - self.usable[1])
         for congruence, members in groups:
             rep = footprints[int(congruence.members[0])]
             grown = shapely.Polygon(rep.exterior).buffer(
@@ -394,7 +396,6 @@ class Nester:
             lattices = unit_lattices(convex_pieces(shapely.Polygon(outline)), self.usable)
             if lattices and lattices[0].per_sheet > 0:
                 where = {int(m): k for k, m in enumerate(congruence.members)}
-                usable = (self.usable[2] - self.usable[0]) * (self.usable[3] - self.usable[1])
                 density = lattices[0].per_sheet * float(grown.area) / usable
                 plans.append(_ClassPlan(congruence, outline, lattices, where, [int(m) for m in members],
                                         float(rep.area) / density**_HARD_WEIGHT))
@@ -558,15 +559,6 @@ class Nester:
             state.piece_bounds.append(np.concatenate([q.min(axis=0), q.max(axis=0)]))
         state.cut(shapely.union_all(shapely.polygons(used_outlines), grid_size=SNAP_GRID))
         return out
-
-    def _may_hold(self, state: _SheetState, cand: _Candidate) -> bool:
-        """Whether some free component of the sheet, eroded to the footprint's core level, can hold its core."""
-        bounds, areas, _ = state.regions(cand.level)
-        kx0, ky0, kx1, ky1 = cand.core_bounds
-        big = (areas >= cand.core_area * (1 - 1e-9) - 1e-6) & (
-            np.minimum(bounds[:, 2] - bounds[:, 0], bounds[:, 3] - bounds[:, 1]) >= min(kx1 - kx0, ky1 - ky0) - _TOL
-        )
-        return bool(big.any())
 
     def _clear(self, state: _SheetState, unit, positions: NDArray) -> NDArray:
         """(N,) whether the unit at each position stays off every placed piece (exact, no GEOS)."""
