@@ -85,13 +85,18 @@ def command_job(tmp: Path) -> None:
           f"before {BEFORE_COMMAND:g} s, {BEFORE_COMMAND / wall:.1f}x faster")
 
 
+def _usable_area(spacing: float, margin: float) -> float:
+    """Area mm^2 a sheet offers footprints grown by half the spacing: inside the margin, grown by that half."""
+    half = spacing / 2
+    return (SHEET[0] - 2 * margin + 2 * half) * (SHEET[1] - 2 * margin + 2 * half)
+
+
 def _bound(parts, spacing: float, kerf: float, margin: float) -> tuple[float, int]:
     """(best possible sheet use, fewest sheets) for parts grown by (spacing + kerf)/2, mitred, like the nester."""
     grown = sum(shapely.Polygon(p.outline).buffer((kerf + spacing) / 2, join_style="mitre", mitre_limit=10.0).area
                 for p in parts)
     area = sum(p.area for p in parts)
-    half = spacing / 2
-    usable = (SHEET[0] - 2 * margin + 2 * half) * (SHEET[1] - 2 * margin + 2 * half)
+    usable = _usable_area(spacing, margin)
     return area / grown * usable / (SHEET[0] * SHEET[1]), math.ceil(grown / usable)
 
 
@@ -103,7 +108,7 @@ def _coverage(layout) -> tuple[list[float], int, float]:
     holding everything on them would take.
     """
     half = layout.spacing / 2
-    usable = (SHEET[0] - 2 * layout.margin + 2 * half) * (SHEET[1] - 2 * layout.margin + 2 * half)
+    usable = _usable_area(layout.spacing, layout.margin)
     cover = np.zeros(len(layout.sheets))
     for item, pl in zip(layout.items, layout.placements):
         cover[pl.sheet] += item.footprint.buffer(half, join_style="mitre", mitre_limit=10.0).area
