@@ -115,7 +115,7 @@ def run(mesh: Path, output: Path, *, folded: Path | None = None, svg: Path | Non
         out = fold_sheet(result.surface, result.layout, result.sheet)
         # the sheet that folds: with the bend creases of the tuck ends that bend
         sheet, state, fold_report = out.sheet, out.state, out.report
-        state = tuck_metadata(state, sheet, fold_report)
+        state = tuck_metadata(state, fold_report)
     write(output, sheet.cp if state is None else state.crease_pattern)
     if folded is not None:
         write(folded, state)

@@ -67,13 +67,11 @@ def vertex_normals(surface: Surface, face_normals: NDArray) -> NDArray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
 
 
-def proxy_frames(surface: Surface, he, face_normals: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """Tuck proxy frame of every edge: bisector ``t0`` (E, 3) of the back-side wedge, normal to the
-    edge, ``b0`` = d x t0 (E, 3) with d the edge's unit direction (first to second end), and the
-    half wedge angle (E,) rad between t0 and either face (0 on boundary edges)."""
+def tuck_directions(surface: Surface, he, face_normals: NDArray) -> NDArray:
+    """Unit direction (E, 3) behind each interior edge that bisects its back-side angle, normal to the
+    edge (0 on boundary edges)."""
     x = surface.vertices
-    n_e = len(he.edges)
-    t0, b0, half = np.zeros((n_e, 3)), np.zeros((n_e, 3)), np.zeros(n_e)
+    t0 = np.zeros((len(he.edges), 3))
     h = np.flatnonzero(he.twin >= 0)
     e = he.edge[h]
     d = x[he.edges[e, 1]] - x[he.edges[e, 0]]
@@ -83,18 +81,8 @@ def proxy_frames(surface: Surface, he, face_normals: NDArray) -> tuple[NDArray, 
     b -= np.einsum("ij,ij->i", b, d)[:, None] * d
     length = np.linalg.norm(b, axis=1, keepdims=True)
     # faces folded flat onto each other (back angle 0 or 2 pi): fall back to -normal of one face
-    b = np.where(length > 1e-9, b / np.maximum(length, 1e-300), -nf)
-    # direction into face f from the edge, normal to it: n_f x (origin -> target of h)
-    hd = x[he.target[h]] - x[he.origin[h]]
-    into = np.cross(nf, hd / np.linalg.norm(hd, axis=1, keepdims=True))
-    t0[e], b0[e] = b, np.cross(d, b)
-    half[e] = np.arccos(np.clip(np.einsum("ij,ij->i", b, into), -1.0, 1.0))
-    return t0, b0, half
-
-
-def tuck_directions(surface: Surface, he, face_normals: NDArray) -> NDArray:
-    """Unit direction (E, 3) behind each interior edge that bisects its back-side angle, normal to the edge."""
-    return proxy_frames(surface, he, face_normals)[0]
+    t0[e] = np.where(length > 1e-9, b / np.maximum(length, 1e-300), -nf)
+    return t0
 
 
 def _pairs_of_pieces(faces: list) -> NDArray:
@@ -199,8 +187,7 @@ def _leaf_frames(A0: NDArray, run: NDArray, g: NDArray, t: NDArray) -> tuple[NDA
     L = R(k, g) A0 (Rodrigues), ``A0`` (L, 3) = A - x_i, ``run`` (L, 3) from A to the axis's far end.
     """
     lo, hi = BEND_AT
-    s = lo + (hi - lo) * 0.5 * (1.0 + np.sin(t))
-    raw = A0 + s[..., None] * run
+    raw = A0 + _share(t)[..., None] * run
     size = np.linalg.norm(raw, axis=-1, keepdims=True)
     k = raw / np.maximum(size, 1e-300)
     c, sn = np.cos(g)[..., None], np.sin(g)[..., None]
@@ -622,10 +609,7 @@ def fold_sheet(surface: Surface, lay: Layout, sheet: Sheet, *, restarts: int = 4
     corner = role == "corner"
     pos[corner] = x[anchor[corner]]
     pos[ends.point] = ends.start
-    faces_at: list[list[int]] = [[] for _ in range(surface.num_vertices)]
-    for f, face in enumerate(surface.faces):
-        for v in face:
-            faces_at[v].append(f)
+    faces_at = _faces_at(surface)
     molecules: dict[int, list] = {}
     cp_faces = cp.faces_list
     for f in np.flatnonzero(sheet.faces_kind == KIND_VERTEX):
@@ -816,11 +800,6 @@ def piece_errors(cp, pos: NDArray) -> NDArray:
     return out
 
 
-def piece_strain(cp, pos: NDArray, which: NDArray) -> float:
-    """Largest relative change of a side length of the chosen CP faces, flat vs folded."""
-    return float(piece_errors(cp, pos)[np.asarray(which, dtype=bool)].max(initial=0.0))
-
-
 def face_copy_error(surface: Surface, sheet: Sheet, pos: NDArray) -> float:
     """Largest distance between a folded face copy's vertex and its surface vertex."""
     worst = 0.0
@@ -848,6 +827,15 @@ def folded_angles(cp, pos: NDArray) -> NDArray:
     flat = np.abs(np.abs(ang) - np.pi) < 1e-6
     ang = np.where(flat, np.where(target != 0, np.sign(target), 1.0) * np.pi, ang)
     out[both] = ang
+    return out
+
+
+def _faces_at(surface: Surface) -> list[list[int]]:
+    """The faces at every surface vertex (V lists of face indices, ascending)."""
+    out: list[list[int]] = [[] for _ in range(surface.num_vertices)]
+    for f, face in enumerate(surface.faces):
+        for v in face:
+            out[v].append(f)
     return out
 
 
@@ -950,7 +938,7 @@ def _in_front_of_star(surface: Surface, normals: NDArray, vnorm: NDArray, v: int
     return np.where(along, ahead.min(axis=1) > tol, holding.any(axis=1) & (held_min > tol))
 
 
-def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray, **_ignored) -> dict:
+def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray) -> dict:
     """Whether the tucks stay behind the surface and apart.
 
     ``penetrating_segments``: tuck creases and tuck boundary segments crossing a surface face;
@@ -986,10 +974,7 @@ def penetrations(surface: Surface, sheet: Sheet, pos: NDArray, normals: NDArray,
         if len(segs) and len(tuck_tri) else (np.zeros(0, dtype=np.int64),) * 2
     tuck_cross = len(np.unique(rows))
     kinds_of_pairs = _classify_tuck_crossings(sheet, piece_errors(cp, pos), ef[tuck_edge][rows], tri_owner[cols])
-    faces_of: list[list[int]] = [[] for _ in range(surface.num_vertices)]
-    for f, face in enumerate(surface.faces):
-        for v in face:
-            faces_of[v].append(f)
+    faces_of = _faces_at(surface)
     vnorm = vertex_normals(surface, normals)
     front = 0
     tuck_pts = np.flatnonzero(sheet.vertex_role != "corner")
@@ -1059,7 +1044,7 @@ FOLD_KEY = "fabkit:origamizer_fold"
 """Crease-pattern metadata of an origamized fold: the tuck depth and how exact the fold is."""
 
 
-def tuck_metadata(state: FoldedState, sheet: Sheet, report: dict) -> FoldedState:
+def tuck_metadata(state: FoldedState, report: dict) -> FoldedState:
     """``state`` with its crease pattern's metadata holding :data:`FOLD_KEY` (tuck depth in the
     pattern's units, vertex molecules folded / inexact and at which surface vertices, ``isometric``:
     every piece within EXACT of its flat side lengths, penetration counts); the faces'

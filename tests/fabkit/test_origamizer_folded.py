@@ -8,7 +8,6 @@ half-spaces, Kawasaki at the bend vertices, the surface's dihedral angles.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,8 +17,7 @@ from fabkit.origamizer import shapes
 from fabkit.origamizer.command import origamize
 from fabkit.origamizer.crease_pattern import surface_fold_angles
 from fabkit.origamizer.folded import fold_sheet, penetrations, surface_panels
-
-MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
+from tests.fabkit.test_origamizer import MESHES, _cli
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +138,7 @@ def test_surface_panels_dihedrals(folds):
     from fabkit.model import Motion
     from fabkit.origamizer.folded import tuck_metadata
 
-    state = tuck_metadata(fs.state, fs.sheet, fs.report)
+    state = tuck_metadata(fs.state, fs.report)
     motion = Motion(state.crease_pattern, state.vertices_coords[None], state.edges_foldAngle[None], np.array([100.0]))
     sub, info = surface_panels(motion)
     assert info["surface_faces"] == 6 and sub.crease_pattern.num_faces == 6
@@ -155,15 +153,6 @@ def test_surface_panels_dihedrals(folds):
     assert surface_panels(Motion(res.sheet.cp.__class__(np.zeros((3, 2)) + [[0, 0], [1, 0], [0, 1]],
                                                          np.array([[0, 1], [1, 2], [2, 0]])),
                                  np.zeros((1, 3, 3)), np.zeros((1, 3)), np.array([100.0]))) is None
-
-
-def _cli(argv, capsys):
-    from fabkit.cli import main
-
-    with pytest.raises(SystemExit) as exit_:
-        main(argv)
-    out = capsys.readouterr()
-    return exit_.value.code, out.out, out.err
 
 
 def test_cli_folded_goes_on_to_panels(tmp_path, capsys):
@@ -277,7 +266,7 @@ def test_inexact_tucks_are_said_so(folds):
     res, fs = folds["cube_corner"]
     corner = fs.report["inexact_vertex_molecules"]["no_closure"]
     assert "NOT ISOMETRIC" in fold_summary(fs.report)
-    state = tuck_metadata(fs.state, fs.sheet, fs.report)
+    state = tuck_metadata(fs.state, fs.report)
     record = state.crease_pattern.metadata[FOLD_KEY]
     assert record["isometric"] is False and record["inexact_vertex_molecules_at"] == corner
     motion = Motion(state.crease_pattern, state.vertices_coords[None], state.edges_foldAngle[None], np.array([100.0]))
@@ -286,7 +275,7 @@ def test_inexact_tucks_are_said_so(folds):
     assert "WARNING: 1 vertex tucks are not isometric" in note and "tuck penetrations" in note
     # an isometric fold carries no warning
     res_q, fs_q = folds["qbert"]
-    state_q = tuck_metadata(fs_q.state, fs_q.sheet, fs_q.report)
+    state_q = tuck_metadata(fs_q.state, fs_q.report)
     assert state_q.crease_pattern.metadata[FOLD_KEY]["isometric"] is True
     motion_q = Motion(state_q.crease_pattern, state_q.vertices_coords[None], state_q.edges_foldAngle[None],
                       np.array([100.0]))
