@@ -141,7 +141,8 @@ class _SheetState:
     def __post_init__(self) -> None:
         self.free_bounds = shapely.bounds(self.free).reshape(-1, 4)
         self.free_area = shapely.area(self.free)
-        self._free_shape = self._corner_boxes = None
+        self._free_shape = None
+        self._corner_boxes: list[list[tuple[NDArray, int]] | None] = [None] * len(self.free)  # per component
 
     def stacked(self) -> tuple[NDArray, NDArray, NDArray]:
         """The placed pieces stacked as :func:`_stack` does, kept while pieces are only added."""
@@ -157,6 +158,7 @@ class _SheetState:
         b = self.free_bounds
         hit = (b[:, 0] < x1) & (b[:, 2] > x0) & (b[:, 1] < y1) & (b[:, 3] > y0)
         keep = [g for g, h in zip(self.free, hit) if not h]
+        boxes = [c for c, h in zip(self._corner_boxes, hit) if not h]  # the components left alone keep theirs
         cut = shapely.difference(
             np.array([g for g, h in zip(self.free, hit) if h], dtype=object), footprint, grid_size=SNAP_GRID
         )
@@ -168,18 +170,22 @@ class _SheetState:
         self.free_area = shapely.area(keep) if keep else np.zeros(0)
         self.eroded.clear()
         self.misses.clear()
-        self._free_shape = self._corner_boxes = None
+        self._free_shape = None
+        self._corner_boxes = boxes + [None] * (len(keep) - len(boxes))
 
     def copy(self) -> "_SheetState":
         """An independent copy to try placements on (the polygons themselves are immutable)."""
-        return _SheetState(list(self.free), list(self.pieces), list(self.piece_bounds))
+        out = _SheetState(list(self.free), list(self.pieces), list(self.piece_bounds))
+        out._free_shape, out._corner_boxes = self._free_shape, list(self._corner_boxes)
+        return out
 
     def corner_boxes(self) -> list[list[tuple[NDArray, int]]]:
-        """Per free component, :func:`cutfiles.lattice.corner_boxes`; kept until a cut."""
-        if self._corner_boxes is None:
-            from cutfiles.lattice import corner_boxes
+        """Per free component, :func:`cutfiles.lattice.corner_boxes`; kept until a cut changes the component."""
+        from cutfiles.lattice import corner_boxes
 
-            self._corner_boxes = [corner_boxes(g, b) for g, b in zip(self.free, self.free_bounds)]
+        for k, boxes in enumerate(self._corner_boxes):
+            if boxes is None:
+                self._corner_boxes[k] = corner_boxes(self.free[k], self.free_bounds[k])
         return self._corner_boxes
 
     def free_shape(self) -> shapely.Geometry:
