@@ -347,6 +347,11 @@ def closure_system(rings: Rings, theta: NDArray) -> tuple[sp.csr_matrix, NDArray
     return A, d, phi
 
 
+def _tuck_delta(rings: Rings, theta: NDArray) -> NDArray[np.float64]:
+    """(E_int,) w_far - w of every interior edge: 2 l sin(theta / 2) (units of the mesh)."""
+    return 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[: len(rings.interior_edges)])
+
+
 def _unclosable_vertices(A: sp.csr_matrix, d: NDArray, lo: NDArray, hi: NDArray, kept_rows: NDArray) -> list[int]:
     """Vertices whose own closure rows (2 each, ``A`` restricted to ``kept_rows`` of the full
     2 V rows) admit no widths within their bounds, each taken alone (one small LP a vertex)."""
@@ -381,7 +386,7 @@ def solve_w(rings: Rings, theta: NDArray, *, margin: float = 0.05, blends: tuple
     n_int = len(rings.interior_edges)
     n = rings.num_vars
     ell = rings.lengths[rings.interior_edges]
-    delta = 2 * ell * np.sin(0.5 * theta[:n_int])  # w_far = w + delta
+    delta = _tuck_delta(rings, theta)  # w_far = w + delta
     boundary = np.zeros(rings.num_vertices, dtype=bool)
     boundary[rings.boundary_vertices] = True
     edges = _edge_ends(rings)
@@ -592,7 +597,7 @@ def gabriel_refine(rings: Rings, theta: NDArray, y: NDArray, A: sp.csr_matrix, l
     """
     n_int = len(rings.interior_edges)
     ell = rings.lengths[rings.interior_edges]
-    delta = 2 * ell * np.sin(0.5 * theta[:n_int])
+    delta = _tuck_delta(rings, theta)
     delta = np.concatenate([delta, np.zeros(rings.num_vars - n_int)])
     _, _, phi = closure_system(rings, theta)
     Bx, By, ex, ey = _molecule_corners(rings, phi, delta)
@@ -720,11 +725,11 @@ def layout(surface: Surface, *, convex_paper: bool = True, margin: float = 0.05)
         n_int = len(rings.interior_edges)
 
         def invalid_at(th: NDArray, y: NDArray, vertices: NDArray) -> NDArray:
-            far = y[:n_int] + 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * th[:n_int])
+            far = y[:n_int] + _tuck_delta(rings, th)
             return invalid_molecule_vertices(rings, th, Layout(rings, th, y, far, 0.0, 0.0, ()).w_of_slot(), vertices)
 
         theta, w, rinfo = repair_molecules(rings, theta, w, held, invalid_at)
-        w_far = w[:n_int] + 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
+        w_far = w[:n_int] + _tuck_delta(rings, theta)
         C, b = theta_matrix(rings)
         theta_res = float(np.abs(C @ theta - b).max(initial=0.0))
         A_all, d_all, _ = closure_system(rings, theta)
@@ -775,8 +780,7 @@ def _fixed_widths(rings: Rings, delta: NDArray) -> tuple[NDArray[np.bool_], NDAr
 
 def project_closure(rings: Rings, theta: NDArray, y: NDArray, iterations: int = 5) -> NDArray:
     """Widths y (n,) moved least (L2) onto the closure at ``theta``, forced widths held fixed."""
-    n_int = len(rings.interior_edges)
-    delta = 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
+    delta = _tuck_delta(rings, theta)
     A, d, _ = closure_system(rings, theta)
     keep, fixed, value = _fixed_widths(rings, delta)
     A, d = A[keep], d[keep]
@@ -1119,8 +1123,7 @@ def repair_molecules(rings: Rings, theta: NDArray, y: NDArray, held: tuple[str, 
     sum theta = 2 pi - sum alpha and y onto the closure (machine precision).
     Returns (theta, y, info).
     """
-    n_int = len(rings.interior_edges)
-    delta = 2 * rings.lengths[rings.interior_edges] * np.sin(0.5 * theta[:n_int])
+    delta = _tuck_delta(rings, theta)
     _, fixed, _ = _fixed_widths(rings, delta)
     bad = list(invalid_at(theta, y, np.arange(rings.num_vertices)))
     before = len(bad)
