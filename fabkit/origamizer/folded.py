@@ -206,6 +206,11 @@ def _share(t: NDArray) -> NDArray:
     return lo + (hi - lo) * 0.5 * (1.0 + np.sin(t))
 
 
+def _wrap(angle: NDArray) -> NDArray:
+    """Angles (rad) wrapped into [-pi, pi)."""
+    return np.mod(angle + np.pi, 2 * np.pi) - np.pi
+
+
 def _batched_lm(fun_jac, z: NDArray, *, iterations: int, tol: float, every: int = 8,
                 frozen: NDArray | None = None):
     """Levenberg-Marquardt on a batch of K trials at once: ``fun_jac(z, idx)`` -> residuals (k, m)
@@ -348,7 +353,7 @@ def _consider(mol: _Molecule, zk: NDArray, e: float, bend: bool, ends: TuckEnds,
     if bend:
         g, t = zk[3 * n_in: 3 * n_in + n_end], zk[3 * n_in + n_end:]
         leaf, share = _leaf_frames(mol.A0, mol.run, g[None], t[None])[0][0] + X, _share(t)
-        g = np.mod(g + np.pi, 2 * np.pi) - np.pi
+        g = _wrap(g)
         g = np.where(np.abs(g) > 1e-12, g, 0.0)
     else:
         leaf, share, g = mol.A0 + X, np.zeros(n_end), np.zeros(n_end)
@@ -480,7 +485,7 @@ def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 
                 e = np.maximum(err[rows], m.apart)
                 own = z[np.ix_(rows, cols[k])]
                 n_in, n_end = len(m.inner), len(m.leaves)
-                g_sum = np.abs(np.mod(own[:, 3 * n_in: 3 * n_in + n_end] + np.pi, 2 * np.pi) - np.pi).sum(axis=1) \
+                g_sum = np.abs(_wrap(own[:, 3 * n_in: 3 * n_in + n_end])).sum(axis=1) \
                     if bend else np.zeros(len(rows))
                 fresh = [j for j in np.flatnonzero(e <= EXACT) if (bend, count, j) not in m.seen]
                 for j in sorted(fresh, key=lambda j: g_sum[j])[:8]:
@@ -493,7 +498,7 @@ def fold_molecules(mols: list, ends: TuckEnds, scale: float, *, restarts: int = 
                     if _consider(m, own[j], float(e[j]), bend, ends, scale):
                         frozen[rows] = True
                         break
-        err = np.abs(res * (scale / np.maximum(rest, 1e-300))).max(axis=1, initial=0.0)
+        # err is that of the last batch yielded (the final one)
         for k, m in enumerate(group):
             rows = rows_of[k]
             e = np.maximum(err[rows], m.apart)
