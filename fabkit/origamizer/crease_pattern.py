@@ -599,8 +599,7 @@ def _assemble(surface, he, pieces, rho, tol, scale, consistency, fallback, molec
     pairs = tree.query_pairs(snap, output_type="ndarray")
     # coincident points merged: each group is named by its least index (connected components)
     n_pts = len(all_pts)
-    graph = sp_sparse.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])) if len(pairs) else
-                                 (np.zeros(0), (np.zeros(0, int), np.zeros(0, int))), shape=(n_pts, n_pts))
+    graph = sp_sparse.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_pts, n_pts))
     _, label = connected_components(graph, directed=False)
     least = np.full(label.max(initial=-1) + 1, n_pts, dtype=np.int64)
     np.minimum.at(least, label, np.arange(n_pts))
